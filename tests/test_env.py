@@ -119,6 +119,23 @@ def test_terminate_on_success_ends_the_episode_terminated():
     assert (info["status"] == "SUCCESS") == terminated
 
 
+def test_terminate_on_contact_ends_the_episode_at_the_first_touch():
+    # The straight-line servo cuts through the card's lateral-pinch fingers (wt) in most trials.
+    env = HandoverEnv(topologies=("wt",), terminate_on_contact=True)
+    for seed in range(5):
+        observation, _ = env.reset(seed=seed)
+        for _ in range(MAX_EPISODE_STEPS):
+            action = np.clip(-np.r_[observation[:3] / 0.01, observation[3:6] / 0.05], -1, 1)
+            observation, reward, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        if info["contacts_so_far"] > 0:
+            break
+    assert info["status"] == "FAILURE_HUMAN_CONTACT" and info["contact_count"] > 0
+    assert terminated and not truncated
+    assert reward == pytest.approx(_eq2(info), abs=1e-6)
+
+
 def test_dynamic_fidelity_steps_reports_info_and_survives_a_solver_failure():
     env = HandoverEnv(fidelity="dynamic", topologies=("wp",))
     kinematic = HandoverEnv(fidelity="kinematic", topologies=("wp",))
@@ -141,6 +158,23 @@ def test_dynamic_fidelity_steps_reports_info_and_survives_a_solver_failure():
     _, _, terminated, truncated, info = env.step(np.zeros(6))
     assert truncated and not terminated
     assert info["solver_failure"] and info["status"] == "FAILURE_SOLVER"
+
+
+def test_dynamic_reset_forgets_the_last_episodes_contacts():
+    # One context serves every episode: a touch at the end of one must not carry over.
+    env = HandoverEnv(fidelity="dynamic", topologies=("wc",))
+    env.reset(seed=3)
+    backend = env.backend
+    plant, handles = backend.station.plant(), backend.station.handles
+    X_W_tip = plant.GetFrameByName("kp_index_tip", handles.schunk).CalcPoseInWorld(backend._plant_context)
+    backend.station.set_object_held(backend._station_context, False)
+    plant.SetFreeBodyPose(backend._plant_context, handles.object_body, RigidTransform(X_W_tip.translation()))
+    backend.simulator.AdvanceTo(backend.simulator.get_context().get_time() + 0.01)
+    assert backend.contact_count() > 0
+    observation, info = env.reset(seed=5)
+    assert info["contact_count"] == 0 and info["contacts_so_far"] == 0
+    kinematic = HandoverEnv(fidelity="kinematic", topologies=("wc",))
+    np.testing.assert_allclose(observation, kinematic.reset(seed=5)[0], atol=1e-6)  # the same draw, not a redraw
 
 
 def test_bad_configuration_is_a_clear_error():

@@ -35,11 +35,17 @@ by the evaluation's closing check (``evaluate``), after an episode.
 Episodes end ``terminated`` on SUCCESS only when ``terminate_on_success`` (the
 evaluation sets it); for training it is False by default, because eq. 2 is positive
 everywhere: ending an episode at the target would cut off the reward that staying
-there earns, and PPO would learn to hover outside the tolerance. Timeouts
+there earns, and PPO would learn to hover outside the tolerance. With
+``terminate_on_contact`` an episode also ends ``terminated`` at the first touch of the
+human hand (FAILURE_HUMAN_CONTACT is then a terminal state, as in the evaluation,
+where a touch ends the trial): the policy loses the rest of the episode's reward, a far
+stronger signal than eq. 2's ``-alpha * n_c`` for the one step of the touch. Timeouts
 (``max_episode_steps``, the same number as at registration) are ``truncated``.
 """
 
 from __future__ import annotations
+
+import copy
 
 import gymnasium as gym
 import numpy as np
@@ -74,7 +80,7 @@ class HandoverEnv(gym.Env):
     """See the module docstring. Keyword arguments: ``fidelity`` ("kinematic" |
     "dynamic"), ``topologies`` (codes to draw from), ``alpha``, ``distance_scale``,
     ``angle_scale`` (eq. 2: see ``systems.handover_reward``),
-    ``max_episode_steps``, ``terminate_on_success``, ``target_source`` ("keypoints" |
+    ``max_episode_steps``, ``terminate_on_success``, ``terminate_on_contact``, ``target_source`` ("keypoints" |
     "station"), ``start_noise`` (rad), ``near_start_fraction`` (the share of training
     episodes that start near the target, kinematic only: a curriculum that lets PPO see
     the target's reward before it has learned the way in), ``translation_scale`` (m), ``rotation_scale``
@@ -84,6 +90,7 @@ class HandoverEnv(gym.Env):
 
     def __init__(self, fidelity: str = "kinematic", topologies=TOPOLOGIES, alpha: float = DEFAULT_ALPHA,
                  max_episode_steps: int = MAX_EPISODE_STEPS, terminate_on_success: bool = False,
+                 terminate_on_contact: bool = False,
                  target_source: str = "keypoints", start_noise: float = DEFAULT_START_NOISE,
                  translation_scale: float = 0.01, rotation_scale: float = 0.05,
                  scenario_text: str = "{}", meshcat=None,
@@ -107,6 +114,7 @@ class HandoverEnv(gym.Env):
         self.reward_weights = RewardWeights(float(alpha), float(distance_scale), float(angle_scale))
         self.max_episode_steps = int(max_episode_steps)
         self.terminate_on_success = bool(terminate_on_success)
+        self.terminate_on_contact = bool(terminate_on_contact)
         self.target_source = target_source
         self.start_noise = float(start_noise)
         self.near_start_fraction = float(near_start_fraction)
@@ -127,6 +135,13 @@ class HandoverEnv(gym.Env):
             if self.fidelity == "kinematic":
                 self._backends[topology] = KinematicHandover(MakeHandoverStation(scenario), self.scales)
             else:
+                # One context serves every episode, and a plant's sampled output ports keep
+                # the last step's contact results through SetDefaultContext and Initialize:
+                # the next episode would start "touching". Unsampled ports report the
+                # contacts of the current state.
+                plant_config = copy.copy(scenario.plant_config)
+                plant_config.use_sampled_output_ports = False
+                scenario = scenario.replace(plant_config=plant_config)
                 self._backends[topology] = DynamicHandover(MakeHandoverStation(scenario, self._meshcat),
                                                            self.scales, self.reward_weights)
         return self._backends[topology]
@@ -157,7 +172,8 @@ class HandoverEnv(gym.Env):
         except RuntimeError:
             solver_failure = True
         observation, info, reward = self._evaluate(solver_failure)
-        terminated = self._status == "SUCCESS" and self.terminate_on_success
+        terminated = ((self._status == "SUCCESS" and self.terminate_on_success)
+                      or (self._status == "FAILURE_HUMAN_CONTACT" and self.terminate_on_contact))
         truncated = solver_failure or (not terminated and self._steps >= self.max_episode_steps)
         if truncated and not solver_failure and self._status == "IN_PROGRESS":
             self._status = info["status"] = "FAILURE_TIMEOUT"
