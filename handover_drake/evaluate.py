@@ -41,10 +41,12 @@ from handover_drake.files import write_atomic_with, write_text_atomic
 from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.pose_error import within_tolerances
 from handover_drake.grasp.topologies import TOPOLOGIES
-from handover_drake.systems.ppo_policy_controller import ScriptedServo, load_trained_policy
+from handover_drake.systems.ppo_policy_controller import MODEL_FILES, ScriptedServo, load_trained_policy
 from handover_drake.systems.twist_command import CONTROL_PERIOD
 
 SETTLE_STEPS = 5
+# As the demo: the closing hand holds its objects more reliably with hydroelastic contact.
+DEFAULT_SCENARIO = "hydroelastic"
 POSITION_SWEEP = (0.003, 0.005, 0.007, 0.010, 0.015, 0.020, 0.030, 0.060)  # m, DESIGN.md §5
 ORIENTATION_SWEEP = (0.05, 0.1, 0.2)  # rad per axis
 
@@ -195,7 +197,7 @@ def _run_trials(run_dir: Path, which: str, policy_index: int, topology: str, ind
 
 def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str = "best", seed: int = 0,
              recordings: bool = True, out_dir: Path | None = None, progress: bool = True,
-             workers: int = 1, fidelity: str = "dynamic") -> dict:
+             workers: int = 1, fidelity: str = "dynamic", scenario: str = DEFAULT_SCENARIO) -> dict:
     """Evaluates the run's policy and the scripted baseline; returns the results dict.
     ``workers`` processes share the trials (one job per topology and policy); the
     recorded trial (the policy's first of each topology) runs in this process."""
@@ -214,7 +216,10 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
     policies = _policies(run_dir, which)
     env_kwargs = {k: v for k, v in config.env_kwargs.items() if k not in ("fidelity", "topologies", "meshcat",
                                                                          "terminate_on_success",
+                                                                         "terminate_on_contact",
                                                                          "near_start_fraction")}
+    if fidelity == "dynamic":
+        env_kwargs["scenario_name"] = scenario
     out_dir = Path(out_dir) if out_dir else run_dir / "evaluation"
     out_dir.mkdir(parents=True, exist_ok=True)
     jobs, recorded = [], {}
@@ -251,7 +256,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
     records += [r for chunk in job_records for r in chunk]
     summary = summarize(records)
     results = {"run_dir": str(run_dir), "model": which, "fidelity": fidelity, "trials_per_topology": trials,
-               "seed": seed,
+               "seed": seed, "scenario": scenario if fidelity == "dynamic" else None,
                "topologies": list(topologies), "summary": summary, "sweep": sweep(records), "trials": records}
     write_text_atomic(out_dir / "results.json", json.dumps(results, indent=1))
     plot_sweep(records, out_dir / "success_vs_threshold.png")
@@ -265,7 +270,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--trials", type=int, default=100, help="trials per topology (default 100)")
     parser.add_argument("--topologies", nargs="+", default=list(TOPOLOGIES), choices=TOPOLOGIES)
-    parser.add_argument("--model", choices=("best", "final"), default="best")
+    parser.add_argument("--model", choices=sorted(MODEL_FILES), default="best")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, help="output folder (default RUN_DIR/evaluation)")
     parser.add_argument("--no-recording", action="store_true")
@@ -273,9 +278,12 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--workers", type=int, default=1, help="processes sharing the trials (default 1)")
     parser.add_argument("--fidelity", choices=("dynamic", "kinematic"), default="dynamic",
                         help="kinematic: the training env, no closing check (default dynamic)")
+    parser.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                        help=f"named station scenario of the dynamic trials (default {DEFAULT_SCENARIO})")
     args = parser.parse_args(argv)
     return evaluate(args.run_dir, args.trials, args.topologies, args.model, args.seed,
-                    not args.no_recording, args.out, not args.no_progress, args.workers, args.fidelity)
+                    not args.no_recording, args.out, not args.no_progress, args.workers, args.fidelity,
+                    args.scenario)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import math
 
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from handover_drake.robots import AR10_OPEN
+from handover_drake.robots import AR10_OPEN, SAWYER_NAMED_POSES
 
 AR10_PRESENT_POSTURE = AR10_OPEN
 _OFFSET = (0.0, 0.04, 0.0)
@@ -38,11 +38,27 @@ _HOLD_RPY: dict[str, tuple[float, float, float]] = {
 
 # The side the object comes in from (unit direction in the target frame T; +x is the
 # receiver's palm normal). Straight in along the palm normal, except for the card: a
-# lateral pinch leaves room only between the thumb and the index side, so the card
-# slides in from the palm side, below and to the thumb side of the index finger
-# (chosen among 9 directions by running the scripted handover: the only one with no
-# contact that the hand then held).
-_APPROACH_FROM_T: dict[str, tuple[float, float, float]] = {"card": (1.0, -1.0, -1.0)}
+# lateral pinch leaves room only between the thumb pad and the radial side of the index,
+# and the card slides into it along (-1, -1, -1) in T. Chosen by measurement among the 26
+# axis and diagonal directions: the object's clearance to the hand along the straight
+# way in (>= 7 mm over 20 posture variants), then the scripted servo through the
+# pre-approach point (no contact in 20 variants) and the demo's closing (held).
+_APPROACH_FROM_T: dict[str, tuple[float, float, float]] = {"card": (-1.0, -1.0, -1.0)}
+
+
+# The Sawyer joints the robot presents each object from before the approach: "neutral",
+# except for the card, whose hold turns the wrist (j5 -1.6, j6 2.3 instead of 0.57, 3.32):
+# from neutral, the card's target orientation lies beyond the wrist's range along the
+# local (differential IK) path, and j4/j6 stopped at their limits in 8 of 20 posture
+# variants. Chosen on a grid of j5 x j6 by the scripted servo through the pre-approach
+# point: 20 of 20 handed over from 0.43 m away on average.
+_CARD_PRESENT = (*SAWYER_NAMED_POSES["neutral"][:5], -1.6, 2.3)
+
+
+def presenting_joints(object_name: str) -> tuple[float, ...]:
+    """The Sawyer's 7 start joints (before the episode's noise) for ``object_name``."""
+    object_hold_pose(object_name)
+    return _CARD_PRESENT if object_name == "card" else tuple(SAWYER_NAMED_POSES["neutral"])
 
 
 def approach_direction(object_name: str) -> tuple[float, float, float]:

@@ -38,6 +38,9 @@ PRESETS_FILE = Path(__file__).resolve().parent / "hyperparams" / "ppo.yml"
 CHECKPOINT_PREFIX = "rl_model"
 
 
+IMITATION_KEYS = ("episodes", "epochs", "action_noise", "learning_rate", "freeze_actor_steps")
+
+
 @dataclass
 class TrainConfig:
     """A resolved preset (see ``hyperparams/ppo.yml`` for the meaning of each key)."""
@@ -60,6 +63,7 @@ class TrainConfig:
     net_arch: typing.List[int] = field(default_factory=lambda: [64, 64])
     normalize: bool = True
     env_kwargs: typing.Dict[str, typing.Any] = field(default_factory=dict)
+    imitation: typing.Dict[str, float] = field(default_factory=dict)
     checkpoint_freq: int = 50000
     eval_freq: int = 50000
     n_eval_episodes: int = 12
@@ -74,6 +78,9 @@ class TrainConfig:
                 raise ValueError(f"config: {name} must be >= 1, got {getattr(self, name)}")
         if not 0 < self.gamma <= 1 or self.learning_rate <= 0:
             raise ValueError("config: need 0 < gamma <= 1 and learning_rate > 0")
+        unknown = sorted(set(self.imitation) - set(IMITATION_KEYS))
+        if unknown:
+            raise ValueError(f"config: unknown imitation keys {unknown}; known: {list(IMITATION_KEYS)}")
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -115,7 +122,9 @@ def test_config(config: TrainConfig) -> TrainConfig:
     return dataclasses.replace(config, total_timesteps=256, total_episodes=0, n_steps=64, batch_size=32,
                                n_epochs=2, net_arch=[16, 16], checkpoint_freq=128, eval_freq=128,
                                n_eval_episodes=1,
-                               env_kwargs={**config.env_kwargs, "max_episode_steps": 40})
+                               env_kwargs={**config.env_kwargs, "max_episode_steps": 40},
+                               imitation={**config.imitation, "episodes": 2, "epochs": 2, "freeze_actor_steps": 64}
+                               if config.imitation else {})
 
 
 def read_run_config(run_dir: Path) -> TrainConfig:
@@ -192,6 +201,8 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from handover_drake.imitation import FreezeActor
+
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "checkpoints").mkdir(exist_ok=True)
@@ -225,9 +236,12 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
                     gae_lambda=config.gae_lambda, clip_range=config.clip_range, ent_coef=config.ent_coef,
                     policy_kwargs={"net_arch": list(config.net_arch), "log_std_init": config.log_std_init},
                     tensorboard_log=str(run_dir / "tb"), seed=config.seed, device="auto", verbose=0)
+        if config.imitation:
+            _clone_corridor_servo(config, model, env, run_dir, progress_bar)
 
     n = config.n_envs
     callbacks = CallbackList([
+        *([FreezeActor(config.imitation.get("freeze_actor_steps", 0))] if config.imitation else []),
         CheckpointCallback(save_freq=max(config.checkpoint_freq // n, 1), save_path=str(run_dir / "checkpoints"),
                            name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=config.normalize),
         EvalCallback(eval_env, best_model_save_path=str(run_dir), log_path=str(run_dir / "eval"),
@@ -248,6 +262,33 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
         eval_env.close()
     print(f"trained {model.num_timesteps} steps in {time.perf_counter() - started:.1f} s -> {run_dir}")
     return run_dir / "model.zip"
+
+
+def _clone_corridor_servo(config: TrainConfig, model, env, run_dir: Path, progress: bool) -> None:
+    """Warm start (``imitation``): demonstrations of the corridor servo in the training
+    env's configuration, the normalisation statistics updated with them, the policy's
+    mean action fitted; writes ``pretrained.zip`` (+ its statistics) and prints the loss."""
+    from handover_drake.imitation import clone_into, collect_demonstrations
+
+    settings = config.imitation
+    started = time.perf_counter()
+    demo_env = make_env_factory(config, rank=2000)()
+    try:
+        observations, actions = collect_demonstrations(
+            demo_env, int(settings.get("episodes", 500)), seed=config.seed + 2_000_000,
+            action_noise=float(settings.get("action_noise", 0.3)), progress=progress)
+    finally:
+        demo_env.close()
+    if config.normalize:
+        env.obs_rms.update(observations)
+        observations = env.normalize_obs(observations)
+    loss = clone_into(model.policy, observations, actions, epochs=int(settings.get("epochs", 30)),
+                      learning_rate=float(settings.get("learning_rate", 1e-3)), seed=config.seed)
+    write_atomic_with(run_dir / "pretrained.zip", model.save)
+    if config.normalize:
+        write_atomic_with(run_dir / "pretrained_vecnormalize.pkl", env.save)
+    print(f"cloned the corridor servo: {len(actions)} samples, mse {loss:.4f}, "
+          f"{time.perf_counter() - started:.1f} s")
 
 
 def main(argv: list[str] | None = None) -> Path:

@@ -191,3 +191,21 @@ def test_paper_units_reward_is_the_literal_eq2():
     literal = np.exp(-0.3) + np.exp(-0.2) + np.exp(-0.1) + np.exp(-0.05) - DEFAULT_ALPHA * n_c
     assert handover_reward(d, rotation, n_c, PAPER_UNITS) == pytest.approx(literal)
     assert handover_reward(0.0, (0.0, 0.0, 0.0), 0) == pytest.approx(4.0)
+
+
+def test_kinematic_arm_lags_as_the_dynamic_one():
+    # A constant full-speed action: the commanded pose runs 1 cm per step ahead, the arm
+    # covers half the remaining way each step (the dynamic fidelity's step response).
+    moved = {}
+    for response in (0.5, 1.0):
+        env = HandoverEnv(topologies=("wc",), arm_response=response)
+        observation, _ = env.reset(seed=7)
+        x0 = observation[0]
+        moved[response] = []
+        for _ in range(3):
+            observation, *_ = env.step(np.array([1.0, 0, 0, 0, 0, 0]))
+            moved[response].append(observation[0] - x0)
+    np.testing.assert_allclose(moved[0.5], [0.005, 0.0125, 0.02125], atol=5e-4)
+    np.testing.assert_allclose(moved[1.0], [0.01, 0.02, 0.03], atol=5e-4)
+    with pytest.raises(ValueError, match="arm_response"):
+        HandoverEnv(arm_response=0.0)

@@ -22,7 +22,8 @@ def test_run(tmp_path_factory):
 
 
 def test_train_test_mode_writes_a_complete_run_folder(test_run):
-    for name in ("config.yml", "command.txt", "model.zip", "best_model.zip", "vecnormalize.pkl"):
+    for name in ("config.yml", "command.txt", "model.zip", "best_model.zip", "vecnormalize.pkl", "pretrained.zip",
+                 "pretrained_vecnormalize.pkl"):
         assert (test_run / name).is_file(), name
     assert list((test_run / "tb").rglob("events.out.tfevents.*"))
     config = read_run_config(test_run)
@@ -59,6 +60,9 @@ def test_bad_input_gives_clear_errors(tmp_path):
         read_run_config(tmp_path)
     (tmp_path / "config.yml").write_text("n_envs: [unclosed")
     with pytest.raises(ValueError, match="malformed config"):
+        read_run_config(tmp_path)
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({"imitation": {"episodes": 3, "tunnel": 2}}))
+    with pytest.raises(ValueError, match="unknown imitation keys \\['tunnel'\\]"):
         read_run_config(tmp_path)
     (tmp_path / "config.yml").write_text(yaml.safe_dump({"n_envs": 0}))
     with pytest.raises(ValueError, match="n_envs must be >= 1"):

@@ -10,8 +10,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from handover_drake.grasp.topologies import get_topology
 from handover_drake.hand.schunk_postures import sample_posture
-from handover_drake.object_holds import approach_direction
-from handover_drake.robots import SAWYER_NAMED_POSES
+from handover_drake.object_holds import approach_direction, presenting_joints
 
 DEFAULT_START_NOISE = 0.15  # rad: half-width of the uniform noise on each Sawyer start joint
 # A start near the target (curriculum): the object this far back along its approach
@@ -40,16 +39,18 @@ def sample_episode(rng: np.random.Generator, topologies, start_noise: float = DE
                    near_start_fraction: float = 0.0) -> EpisodeSpec:
     """Draws an EpisodeSpec from ``rng``: a topology uniformly from ``topologies``, a
     posture variant of it (``sample_posture``, a new person each episode), and the
-    Sawyer's neutral pose plus U(-start_noise, start_noise) per joint. With probability
+    Sawyer's presenting pose of the object (``object_holds.presenting_joints``: neutral,
+    the wrist turned for the card) plus U(-start_noise, start_noise) per joint. With probability
     ``near_start_fraction`` (a training curriculum; 0 for evaluation) the object starts
     near the target instead: in front of the receiver's hand, along the direction its
     object approaches from (``object_holds.approach_direction``)."""
     topology = str(topologies[rng.integers(len(topologies))])
+    object_name = get_topology(topology).object_name
     waiting, closed = sample_posture(topology, rng)
-    start = np.asarray(SAWYER_NAMED_POSES["neutral"], dtype=float) + rng.uniform(-start_noise, start_noise, 7)
+    start = np.asarray(presenting_joints(object_name), dtype=float) + rng.uniform(-start_noise, start_noise, 7)
     X_TO_start = None
     if rng.random() < near_start_fraction:
-        direction = np.asarray(approach_direction(get_topology(topology).object_name), dtype=float)
+        direction = np.asarray(approach_direction(object_name), dtype=float)
         direction /= np.linalg.norm(direction)
         p_TO = rng.uniform(*NEAR_START_BACK) * direction + rng.uniform(-NEAR_START_SIDE, NEAR_START_SIDE, 3)
         X_TO_start = RigidTransform(RollPitchYaw(rng.uniform(-NEAR_START_ROTATION, NEAR_START_ROTATION, 3)), p_TO)

@@ -25,7 +25,7 @@ keypoints (``envs.receiver_target``). A start touching the human hand is redrawn
 
 ``info``: ``distance`` (m), ``orientation_error`` (h, l, k rad), ``contact_count``
 (now), ``contacts_so_far``, ``topology``, ``reached`` (ever within the tolerances),
-``solver_failure`` and ``status``: IN_PROGRESS while running; SUCCESS when the object
+``solver_failure``, ``is_success`` (status SUCCESS, for SB3's success rate) and ``status``: IN_PROGRESS while running; SUCCESS when the object
 is within the tolerances (15 mm, 0.1 rad per axis) with no contact so far;
 FAILURE_HUMAN_CONTACT once the robot or the object has touched the hand (it stays);
 FAILURE_TIMEOUT at the step limit otherwise; FAILURE_SOLVER when the simulation
@@ -53,7 +53,7 @@ from gymnasium import spaces
 
 from handover_drake.envs.dynamic import DynamicHandover
 from handover_drake.envs.episodes import DEFAULT_START_NOISE, sample_episode
-from handover_drake.envs.kinematic import KinematicHandover
+from handover_drake.envs.kinematic import DEFAULT_RESPONSE, KinematicHandover
 from handover_drake.envs.receiver_target import TARGET_SOURCES
 from handover_drake.envs.registration import MAX_EPISODE_STEPS
 from handover_drake.grasp.topologies import TOPOLOGIES
@@ -83,8 +83,11 @@ class HandoverEnv(gym.Env):
     ``max_episode_steps``, ``terminate_on_success``, ``terminate_on_contact``, ``target_source`` ("keypoints" |
     "station"), ``start_noise`` (rad), ``near_start_fraction`` (the share of training
     episodes that start near the target, kinematic only: a curriculum that lets PPO see
-    the target's reward before it has learned the way in), ``translation_scale`` (m), ``rotation_scale``
-    (rad), ``scenario_text`` (inline YAML for the station), ``meshcat`` (dynamic only)."""
+    the target's reward before it has learned the way in), ``arm_response`` (kinematic
+    only: the share of the way to the commanded pose the arm covers per step,
+    ``envs.kinematic``), ``translation_scale`` (m), ``rotation_scale``
+    (rad), ``scenario_name`` (a named station scenario, e.g. "hydroelastic"),
+    ``scenario_text`` (inline YAML over it), ``meshcat`` (dynamic only)."""
 
     metadata = {"render_modes": []}
 
@@ -93,9 +96,9 @@ class HandoverEnv(gym.Env):
                  terminate_on_contact: bool = False,
                  target_source: str = "keypoints", start_noise: float = DEFAULT_START_NOISE,
                  translation_scale: float = 0.01, rotation_scale: float = 0.05,
-                 scenario_text: str = "{}", meshcat=None,
+                 scenario_name: str | None = None, scenario_text: str = "{}", meshcat=None,
                  distance_scale: float = DEFAULT_DISTANCE_SCALE, angle_scale: float = DEFAULT_ANGLE_SCALE,
-                 near_start_fraction: float = 0.0):
+                 near_start_fraction: float = 0.0, arm_response: float = DEFAULT_RESPONSE):
         super().__init__()
         if fidelity not in FIDELITIES:
             raise ValueError(f"unknown fidelity {fidelity!r}; expected one of {FIDELITIES}")
@@ -118,8 +121,11 @@ class HandoverEnv(gym.Env):
         self.target_source = target_source
         self.start_noise = float(start_noise)
         self.near_start_fraction = float(near_start_fraction)
+        if not 0.0 < arm_response <= 1.0:
+            raise ValueError(f"arm_response must be in (0, 1], got {arm_response}")
+        self.arm_response = float(arm_response)
         self.scales = TwistScales(translation_scale, rotation_scale)
-        self._scenario = LoadScenario(scenario_text=scenario_text)
+        self._scenario = LoadScenario(scenario_name=scenario_name, scenario_text=scenario_text)
         self._meshcat = meshcat
         self._backends: dict = {}
         self.backend = None
@@ -133,7 +139,8 @@ class HandoverEnv(gym.Env):
             scenario = self._scenario.replace(topology=topology,
                                               target_from_keypoints=self.target_source == "station")
             if self.fidelity == "kinematic":
-                self._backends[topology] = KinematicHandover(MakeHandoverStation(scenario), self.scales)
+                self._backends[topology] = KinematicHandover(MakeHandoverStation(scenario), self.scales,
+                                                             self.arm_response)
             else:
                 # One context serves every episode, and a plant's sampled output ports keep
                 # the last step's contact results through SetDefaultContext and Initialize:
@@ -202,6 +209,7 @@ class HandoverEnv(gym.Env):
             "reached": self._reached,
             "solver_failure": solver_failure,
             "status": self._status,
+            "is_success": self._status == "SUCCESS",  # stable-baselines3's success-rate key
         }
         reward = handover_reward(distance, orientation_error, contact_count, self.reward_weights)
         return handover_observation(X_WO, backend.X_WT), info, reward

@@ -3,7 +3,11 @@
 Per control step the action moves the desired object pose (``integrate_twist``), a
 damped-least-squares differential IK step on the Sawyer control plant (the arm alone,
 with the held object's frame) moves the 7 joints toward it, clipped to the joint
-limits, and the object follows the flange rigidly (it is held). The station's plant
+limits, and the object follows the flange rigidly (it is held). The arm covers the
+fraction ``response`` of the way from the current to the desired pose in one step: a
+first-order lag, which with the default 0.5 reproduces the dynamic fidelity's step
+response (constant full-speed action: 5.1, 12.9, 22.1, 31.1, 41.1 mm after 1..5 steps
+there, 5, 12.5, 21.3, 30.6, 40.3 mm here); ``response=1`` tracks exactly. The station's plant
 context is then set to those positions (the receiver's posture set once at reset)
 and the contact points between the human hand and the robot or the object are the
 penetrating point pairs of ``QueryObject.ComputePointPairPenetration``.
@@ -12,7 +16,8 @@ penetrating point pairs of ``QueryObject.ComputePointPairPenetration``.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from handover_drake.envs.episodes import EpisodeSpec
@@ -22,8 +27,16 @@ from handover_drake.station import HandoverStation, MakeSawyerControlPlant
 from handover_drake.systems.twist_command import TwistScales, integrate_twist
 
 IK_DAMPING = 1e-3
+DEFAULT_RESPONSE = 0.5  # the dynamic fidelity's step response (module docstring)
 IK_ITERATIONS = 2
 START_IK_ITERATIONS = 80  # to reach a curriculum start pose from the neutral arm
+
+
+def _interpolate(X_A: RigidTransform, X_B: RigidTransform, fraction: float) -> RigidTransform:
+    """The pose ``fraction`` of the way from X_A to X_B (straight line, rotation about one axis)."""
+    R_AB = AngleAxis((X_A.rotation().inverse() @ X_B.rotation()).matrix())
+    R = X_A.rotation() @ RotationMatrix(AngleAxis(fraction * R_AB.angle(), R_AB.axis()))
+    return RigidTransform(R, X_A.translation() + fraction * (X_B.translation() - X_A.translation()))
 
 
 def collision_geometries(plant, models) -> set:
@@ -37,9 +50,12 @@ class KinematicHandover:
     receiver and the arm; ``step(action)`` moves them; ``X_WO``, ``X_WT``,
     ``contact_count``, ``closed_posture`` describe the current state."""
 
-    def __init__(self, station: HandoverStation, scales: TwistScales):
+    def __init__(self, station: HandoverStation, scales: TwistScales, response: float = DEFAULT_RESPONSE):
+        if not 0.0 < response <= 1.0:
+            raise ValueError(f"arm response must be in (0, 1], got {response}")
         self.station = station
         self._scales = scales
+        self._response = float(response)
         handles = station.handles
         self._handles = handles
         self._plant = station.plant()
@@ -64,23 +80,22 @@ class KinematicHandover:
         self.X_WT = receiver_target(self.station, self._context, spec.topology, target_source)
         self._set_arm(np.clip(spec.sawyer_start, self._q_lower, self._q_upper))
         if spec.X_TO_start is not None:
-            self._X_WD = self.X_WT @ spec.X_TO_start
-            self._move_arm_toward_desired(START_IK_ITERATIONS)
+            self._move_arm_toward(self.X_WT @ spec.X_TO_start, START_IK_ITERATIONS)
         self._X_WD = self.X_WO
 
     def step(self, action) -> None:
         self._X_WD = integrate_twist(self._X_WD, action, self.X_WT, self.X_WO, self._scales)
-        self._move_arm_toward_desired(IK_ITERATIONS)
+        self._move_arm_toward(_interpolate(self.X_WO, self._X_WD, self._response), IK_ITERATIONS)
 
-    def _move_arm_toward_desired(self, iterations: int) -> None:
-        """Damped-least-squares IK steps from the current arm joints toward ``_X_WD``."""
+    def _move_arm_toward(self, X_WGoal: RigidTransform, iterations: int) -> None:
+        """Damped-least-squares IK steps from the current arm joints toward ``X_WGoal``."""
         q = self._q
         plant, context, frame = self._control_plant, self._control_context, self._held_frame
         for _ in range(iterations):
             X_WO = frame.CalcPoseInWorld(context)
-            rotation_error = (self._X_WD.rotation() @ X_WO.rotation().inverse()).ToAngleAxis()
+            rotation_error = (X_WGoal.rotation() @ X_WO.rotation().inverse()).ToAngleAxis()
             error = np.concatenate([rotation_error.axis() * rotation_error.angle(),
-                                    self._X_WD.translation() - X_WO.translation()])
+                                    X_WGoal.translation() - X_WO.translation()])
             J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kQDot, frame, [0.0, 0.0, 0.0],
                                                   plant.world_frame(), plant.world_frame())
             dq = J.T @ np.linalg.solve(J @ J.T + IK_DAMPING * np.eye(6), error)

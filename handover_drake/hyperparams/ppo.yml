@@ -5,14 +5,17 @@
 # steps of all envs together (train.py divides them by n_envs for SB3).
 HandoverDrake-v0:
   default:
-    # Tuned for this task: eq. 2 is dense and smooth, and the straight-line servo is a
-    # near-optimal policy, so a small network with a large learning rate, large
-    # rollouts and batches, and a short horizon (gamma 0.98 ~ 50 steps, about one
-    # approach) converge far faster than the paper's 1.6e-6 / batch 32.
+    # Tuned for this task. PPO on eq. 2 alone learns the straight line to the target,
+    # which touches the receiver's hand in about a third of the trials; so PPO starts from
+    # a behaviour-cloned corridor servo (`imitation`, handover_drake/imitation.py) and
+    # fine-tunes on eq. 2 with a small learning rate and exploration noise (std 0.22), the
+    # episode ending at the first touch of the hand (as an evaluation trial does). A
+    # small network, large rollouts and batches and a short horizon (gamma 0.98 ~ 50
+    # steps, about one approach) suit the dense reward.
     policy: MlpPolicy
     n_envs: 1  # one process: on 2 cores a second env process was slower (benchmarks/env_speed.py)
     total_timesteps: 600000
-    learning_rate: 3.0e-4
+    learning_rate: 1.0e-4
     n_steps: 1024
     batch_size: 256
     n_epochs: 10
@@ -20,15 +23,18 @@ HandoverDrake-v0:
     gae_lambda: 0.95
     clip_range: 0.2
     ent_coef: 0.0
-    log_std_init: -1.0
+    log_std_init: -1.5
     net_arch: [64, 64]
     normalize: true
-    # Half the training episodes start in front of the hand (a start-state curriculum):
-    # with only the real starts, PPO learned to hover ~10 cm away, short of the contact risk.
-    env_kwargs: {fidelity: kinematic, near_start_fraction: 0.5}
+    # Half the training episodes start in front of the hand (a start-state curriculum:
+    # with only the real starts, PPO alone learned to hover ~10 cm away).
+    env_kwargs: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true}
+    # Warm start (handover_drake/imitation.py): behaviour cloning of the corridor servo,
+    # then PPO with the actor frozen for the first steps while the critic catches up.
+    imitation: {episodes: 600, epochs: 30, action_noise: 0.3, learning_rate: 1.0e-3, freeze_actor_steps: 50000}
     checkpoint_freq: 50000
     eval_freq: 50000
-    n_eval_episodes: 12
+    n_eval_episodes: 60
     seed: 0
   paper:
     # The paper (§3.3): learning rate 1.6e-6, batch size 32, 20,000 episodes.
@@ -38,6 +44,7 @@ HandoverDrake-v0:
     log_std_init: 0.0
     gamma: 0.99
     total_episodes: 20000
+    imitation: {}  # PPO alone, as in the paper
     # eq. 2 read literally: d in metres, angles in radians (see systems/handover_reward.py).
     env_kwargs: {fidelity: kinematic, distance_scale: 1.0, angle_scale: 1.0}
     checkpoint_freq: 100000

@@ -20,7 +20,9 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from handover_drake.systems.handover_observation import OBSERVATION_SIZE
 from handover_drake.systems.twist_command import ACTION_SIZE, CONTROL_PERIOD, TwistScales
 
-MODEL_FILES = {"best": "best_model.zip", "final": "model.zip"}
+MODEL_FILES = {"best": "best_model.zip", "final": "model.zip", "pretrained": "pretrained.zip"}
+# The normalisation statistics of each model: the cloned policy's are those at the end of cloning.
+STATS_FILES = {"best": "vecnormalize.pkl", "final": "vecnormalize.pkl", "pretrained": "pretrained_vecnormalize.pkl"}
 
 
 class TrainedPolicy:
@@ -77,9 +79,9 @@ def load_trained_policy(run_dir, which: str = "best") -> TrainedPolicy:
         raise ValueError(f"corrupt model file {model_path}: {error}") from None
     normalizer = None
     if config.normalize:
-        stats = run_dir / "vecnormalize.pkl"
+        stats = run_dir / STATS_FILES[which]
         if not stats.is_file():
-            raise FileNotFoundError(f"run folder {run_dir} has no vecnormalize.pkl (normalisation statistics)")
+            raise FileNotFoundError(f"run folder {run_dir} has no {stats.name} (normalisation statistics)")
         try:
             with open(stats, "rb") as f:
                 normalizer = pickle.load(f)

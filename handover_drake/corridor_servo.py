@@ -1,0 +1,48 @@
+"""``CorridorServo``: a scripted expert that comes in along the object's approach corridor.
+
+The straight-line servo (``systems.ppo_policy_controller.ScriptedServo``) cuts through
+the receiver's fingers in about half of the trials. This expert knows one thing more
+than the 7-D observation: the object's approach direction u in the target frame
+(``object_holds.approach_direction``). It is stateless, a function of the observation
+and u: on the corridor (within ``radius`` of the line through the target along u, and
+ahead of the target by at most ``back`` + ``radius``) it servos straight at the target;
+anywhere else it servos to the pre-approach point P = ``back`` u with the target's
+orientation. Its demonstrations warm-start PPO (``imitation``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from handover_drake.grasp.topologies import get_topology
+from handover_drake.object_holds import approach_direction
+from handover_drake.systems.twist_command import TwistScales
+
+
+class CorridorServo:
+    """``act(observation, topology)`` -> the 6-D action in [-1, 1]: ``-gain * error`` in
+    the twist's scales (full speed along the straight line to the current goal, then
+    proportional; a gain below 1 keeps the lagging arm from overshooting)."""
+
+    name = "corridor"
+
+    def __init__(self, scales: TwistScales = TwistScales(), back: float = 0.10, radius: float = 0.01,
+                 gain: float = 0.5):
+        if back <= 0 or radius <= 0 or gain <= 0:
+            raise ValueError(f"corridor servo needs back, radius and gain > 0, got {back}, {radius}, {gain}")
+        self._scale = np.r_[[scales.translation] * 3, [scales.rotation] * 3]
+        self.back, self.radius, self.gain = float(back), float(radius), float(gain)
+
+    def goal(self, p_TO: np.ndarray, topology: str) -> np.ndarray:
+        """Where the object is sent from ``p_TO`` (in T): the target or the pre-approach point."""
+        u = np.asarray(approach_direction(get_topology(topology).object_name), dtype=float)
+        u /= np.linalg.norm(u)
+        along = float(p_TO @ u)
+        on_corridor = (0.0 <= along <= self.back + self.radius
+                       and np.linalg.norm(p_TO - along * u) <= self.radius)
+        return np.zeros(3) if on_corridor else self.back * u
+
+    def act(self, observation, topology: str) -> np.ndarray:
+        observation = np.asarray(observation, dtype=float)
+        error = np.r_[observation[:3] - self.goal(observation[:3], topology), observation[3:6]]
+        return np.clip(-self.gain * error / self._scale, -1.0, 1.0)
