@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pydrake.geometry import SceneGraphInspector
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 
 
@@ -32,3 +33,30 @@ def count_contacts_between(plant: MultibodyPlant, inspector: SceneGraphInspector
         if across(body_1, body_2):
             count += surface.num_faces()
     return count
+
+
+def collision_geometries(plant: MultibodyPlant, models) -> set:
+    """The collision GeometryIds of every body of ``models``."""
+    return {g for m in models for b in plant.GetBodyIndices(m)
+            for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))}
+
+
+def object_clearance(station, station_context, X_WO: RigidTransform, max_distance: float = 0.05) -> float:
+    """The smallest signed distance (m) between the station's object, were it at ``X_WO``,
+    and the receiver's hand (``max_distance`` when nothing is nearer). ``station_context``
+    is the HandoverStation's context; its state is left as it was."""
+    plant, handles = station.plant(), station.handles
+    plant_context = station.GetMutableSubsystemContext(plant, station_context)
+    body = handles.object_body
+    X_WO_now = plant.GetFreeBodyPose(plant_context, body)
+    plant.SetFreeBodyPose(plant_context, body, X_WO)
+    try:
+        pairs = station.GetOutputPort("query_object").Eval(station_context).ComputeSignedDistancePairwiseClosestPoints(
+            max_distance)
+    finally:
+        plant.SetFreeBodyPose(plant_context, body, X_WO_now)
+    mine = set(plant.GetCollisionGeometriesForBody(body))
+    human = collision_geometries(plant, [handles.schunk])
+    distances = [p.distance for p in pairs
+                 if (p.id_A in mine and p.id_B in human) or (p.id_B in mine and p.id_A in human)]
+    return min(distances, default=max_distance)

@@ -209,3 +209,17 @@ def test_kinematic_arm_lags_as_the_dynamic_one():
     np.testing.assert_allclose(moved[1.0], [0.01, 0.02, 0.03], atol=5e-4)
     with pytest.raises(ValueError, match="arm_response"):
         HandoverEnv(arm_response=0.0)
+
+
+def test_a_receiver_with_no_room_for_the_object_is_redrawn():
+    every_draw = HandoverEnv(topologies=("wh",), receiver_clearance=None)
+    default = HandoverEnv(topologies=("wh",))
+    touching = []
+    for seed in range(30):
+        every_draw.reset(seed=seed)
+        if every_draw.backend.object_clearance(every_draw.backend.X_WT) <= 0.0:
+            touching.append(seed)
+    assert touching  # about a quarter of the wide-cylinder waiting postures leave no room
+    for seed in touching[:3]:
+        default.reset(seed=seed)
+        assert default.backend.object_clearance(default.backend.X_WT) > 0.0

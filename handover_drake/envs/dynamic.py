@@ -17,6 +17,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import PassThrough
 
+from handover_drake.contacts import object_clearance
 from handover_drake.envs.episodes import EpisodeSpec
 from handover_drake.envs.receiver_target import receiver_target
 from handover_drake.hand.schunk import set_schunk_posture
@@ -52,7 +53,8 @@ def add_handover_loop(builder: DiagramBuilder, station: HandoverStation, X_WT_po
 
 class DynamicHandover:
     """One station simulated with contact dynamics; the same interface as
-    KinematicHandover (``reset``, ``step``, ``X_WO``, ``X_WT``, ``contact_count``)
+    KinematicHandover (``reset``, ``step``, ``X_WO``, ``X_WT``, ``contact_count``,
+    ``object_clearance``)
     plus ``close_and_hold`` and ``simulator``."""
 
     def __init__(self, station: HandoverStation, scales: TwistScales, weights: RewardWeights = RewardWeights()):
@@ -111,6 +113,10 @@ class DynamicHandover:
     def step(self, action) -> None:
         self.diagram.GetInputPort("actions").FixValue(self._context, np.asarray(action, dtype=float))
         self.simulator.AdvanceTo(self._context.get_time() + CONTROL_PERIOD)
+
+    def object_clearance(self, X_WO: RigidTransform) -> float:
+        """``contacts.object_clearance`` of the object at ``X_WO`` (m)."""
+        return object_clearance(self.station, self._station_context, X_WO)
 
     def contact_count(self) -> int:
         return int(round(self.diagram.GetOutputPort("contact_count").Eval(self._context)[0]))

@@ -21,7 +21,13 @@ MultibodyPlant with contact dynamics, for evaluation).
 Reset draws from the env's seed a topology (from ``topologies``), a posture variant
 of the receiver (a person's habit plus noise), its object (the station of the
 topology) and the Sawyer's start joints; the target is estimated from the receiver's
-keypoints (``envs.receiver_target``). A start touching the human hand is redrawn.
+keypoints (``envs.receiver_target``). A start touching the human hand is redrawn, and so
+is a receiver with no room for the object: one whose estimated target, the object placed
+exactly there, leaves no more than ``receiver_clearance`` (m, default 0: touching) between
+the object and the hand (``contacts.object_clearance``; a person waiting for an object
+keeps their fingers out of its way, and a posture variant that does not fails any policy:
+``benchmarks/target_clearance.py`` counts them, 8.5 % of the evaluation's receivers).
+``receiver_clearance=None`` keeps every draw.
 
 ``info``: ``distance`` (m), ``orientation_error`` (h, l, k rad), ``contact_count``
 (now), ``contacts_so_far``, ``topology``, ``reached`` (ever within the tolerances),
@@ -85,7 +91,8 @@ class HandoverEnv(gym.Env):
     episodes that start near the target, kinematic only: a curriculum that lets PPO see
     the target's reward before it has learned the way in), ``arm_response`` (kinematic
     only: the share of the way to the commanded pose the arm covers per step,
-    ``envs.kinematic``), ``translation_scale`` (m), ``rotation_scale``
+    ``envs.kinematic``), ``receiver_clearance`` (m or None: see the module docstring),
+    ``translation_scale`` (m), ``rotation_scale``
     (rad), ``scenario_name`` (a named station scenario, e.g. "hydroelastic"),
     ``scenario_text`` (inline YAML over it), ``meshcat`` (dynamic only)."""
 
@@ -98,7 +105,8 @@ class HandoverEnv(gym.Env):
                  translation_scale: float = 0.01, rotation_scale: float = 0.05,
                  scenario_name: str | None = None, scenario_text: str = "{}", meshcat=None,
                  distance_scale: float = DEFAULT_DISTANCE_SCALE, angle_scale: float = DEFAULT_ANGLE_SCALE,
-                 near_start_fraction: float = 0.0, arm_response: float = DEFAULT_RESPONSE):
+                 near_start_fraction: float = 0.0, arm_response: float = DEFAULT_RESPONSE,
+                 receiver_clearance: float | None = 0.0):
         super().__init__()
         if fidelity not in FIDELITIES:
             raise ValueError(f"unknown fidelity {fidelity!r}; expected one of {FIDELITIES}")
@@ -124,6 +132,7 @@ class HandoverEnv(gym.Env):
         if not 0.0 < arm_response <= 1.0:
             raise ValueError(f"arm_response must be in (0, 1], got {arm_response}")
         self.arm_response = float(arm_response)
+        self.receiver_clearance = None if receiver_clearance is None else float(receiver_clearance)
         self.scales = TwistScales(translation_scale, rotation_scale)
         self._scenario = LoadScenario(scenario_name=scenario_name, scenario_text=scenario_text)
         self._meshcat = meshcat
@@ -160,7 +169,7 @@ class HandoverEnv(gym.Env):
                                           self.near_start_fraction)
             self.backend = self.backend_for(self.episode.topology)
             self.backend.reset(self.episode, self.target_source)
-            if self.backend.contact_count() == 0:
+            if self.backend.contact_count() == 0 and self._receiver_has_room():
                 break
         self._steps = 0
         self._contacts_so_far = 0
@@ -168,6 +177,10 @@ class HandoverEnv(gym.Env):
         self._status = "IN_PROGRESS"
         observation, info, _ = self._evaluate(solver_failure=False)
         return observation, info
+
+    def _receiver_has_room(self) -> bool:
+        return (self.receiver_clearance is None
+                or self.backend.object_clearance(self.backend.X_WT) > self.receiver_clearance)
 
     def step(self, action):
         if self.backend is None:

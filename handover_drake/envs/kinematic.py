@@ -20,6 +20,7 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from handover_drake.contacts import collision_geometries, object_clearance
 from handover_drake.envs.episodes import EpisodeSpec
 from handover_drake.envs.receiver_target import receiver_target
 from handover_drake.hand.schunk import set_schunk_posture
@@ -37,12 +38,6 @@ def _interpolate(X_A: RigidTransform, X_B: RigidTransform, fraction: float) -> R
     R_AB = AngleAxis((X_A.rotation().inverse() @ X_B.rotation()).matrix())
     R = X_A.rotation() @ RotationMatrix(AngleAxis(fraction * R_AB.angle(), R_AB.axis()))
     return RigidTransform(R, X_A.translation() + fraction * (X_B.translation() - X_A.translation()))
-
-
-def collision_geometries(plant, models) -> set:
-    """The collision GeometryIds of every body of ``models``."""
-    return {g for m in models for b in plant.GetBodyIndices(m)
-            for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))}
 
 
 class KinematicHandover:
@@ -104,6 +99,10 @@ class KinematicHandover:
         if not np.all(np.isfinite(q)):
             raise RuntimeError("kinematic differential IK produced non-finite joint positions")
         self._set_arm(q)
+
+    def object_clearance(self, X_WO: RigidTransform) -> float:
+        """``contacts.object_clearance`` of the object at ``X_WO`` (m)."""
+        return object_clearance(self.station, self._context, X_WO)
 
     def contact_count(self) -> int:
         pairs = self._query_port.Eval(self._context).ComputePointPairPenetration()

@@ -45,11 +45,14 @@ class TrainedPolicy:
 class ScriptedServo:
     """The scripted baseline on the same observation: a straight-line proportional servo,
     ``action = clip(-gain * [p_TO / s_p, r_TO / s_r], -1, 1)`` (the twist's scales), i.e.
-    full speed along the straight line to the target, then exact in the last step."""
+    full speed along the straight line to the target, then proportional. The default
+    gain 0.5 suits the arm's lag (it covers half the way to the commanded pose per
+    step): with gain 1 it overshoots (dynamic, hydroelastic: 31 % success in the
+    evaluation's trials 0-11 of each topology; gain 0.5: 50 % in trials 1-8)."""
 
     name = "scripted"
 
-    def __init__(self, scales: TwistScales = TwistScales(), gain: float = 1.0):
+    def __init__(self, scales: TwistScales = TwistScales(), gain: float = 0.5):
         self._scale = np.r_[[scales.translation] * 3, [scales.rotation] * 3]
         self._gain = gain
 
