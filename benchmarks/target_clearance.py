@@ -30,7 +30,7 @@ def main() -> None:
     print(f"{'topology':8s} {'trials':>6s} {'touching':>9s} {'< 2 mm':>7s} {'p10 mm':>7s} {'median mm':>10s}")
     touching_all, total = 0, 0
     for topology in TOPOLOGIES:
-        env = HandoverEnv(fidelity="kinematic", topologies=(topology,), receiver_clearance=None)  # every draw
+        env = HandoverEnv(fidelity="kinematic", topologies=(topology,))  # every draw, as the evaluation
         clearances = []
         for trial in range(args.trials):
             env.reset(seed=trial_seed(args.seed, topology, trial))

@@ -44,7 +44,7 @@ from handover_drake.grasp.topologies import TOPOLOGIES
 from handover_drake.systems.ppo_policy_controller import MODEL_FILES, ScriptedServo, load_trained_policy
 from handover_drake.systems.twist_command import CONTROL_PERIOD
 
-SETTLE_STEPS = 10  # 1 s: the arm covers half the way to its command per step (envs.kinematic)
+SETTLE_STEPS = 5
 # As the demo: the closing hand holds its objects more reliably with hydroelastic contact.
 DEFAULT_SCENARIO = "hydroelastic"
 POSITION_SWEEP = (0.003, 0.005, 0.007, 0.010, 0.015, 0.020, 0.030, 0.060)  # m, DESIGN.md §5

@@ -211,9 +211,9 @@ def test_kinematic_arm_lags_as_the_dynamic_one():
         HandoverEnv(arm_response=0.0)
 
 
-def test_a_receiver_with_no_room_for_the_object_is_redrawn():
-    every_draw = HandoverEnv(topologies=("wh",), receiver_clearance=None)
-    default = HandoverEnv(topologies=("wh",))
+def test_a_receiver_with_no_room_for_the_object_can_be_redrawn():
+    every_draw = HandoverEnv(topologies=("wh",))
+    default = HandoverEnv(topologies=("wh",), receiver_clearance=0.0)
     touching = []
     for seed in range(30):
         every_draw.reset(seed=seed)

@@ -21,13 +21,12 @@ MultibodyPlant with contact dynamics, for evaluation).
 Reset draws from the env's seed a topology (from ``topologies``), a posture variant
 of the receiver (a person's habit plus noise), its object (the station of the
 topology) and the Sawyer's start joints; the target is estimated from the receiver's
-keypoints (``envs.receiver_target``). A start touching the human hand is redrawn, and so
-is a receiver with no room for the object: one whose estimated target, the object placed
-exactly there, leaves no more than ``receiver_clearance`` (m, default 0: touching) between
-the object and the hand (``contacts.object_clearance``; a person waiting for an object
-keeps their fingers out of its way, and a posture variant that does not fails any policy:
-``benchmarks/target_clearance.py`` counts them, 8.5 % of the evaluation's receivers).
-``receiver_clearance=None`` keeps every draw.
+keypoints (``envs.receiver_target``). A start touching the human hand is redrawn. With
+``receiver_clearance`` (m) set, so is a receiver with no room for the object: one whose
+estimated target, the object placed exactly there, leaves no more than that between the
+object and the hand (``contacts.object_clearance``; ``benchmarks/target_clearance.py``
+counts 8.5 % of the evaluation's receivers touching at 0 m). The default None keeps
+every draw, the protocol of the reported evaluation.
 
 ``info``: ``distance`` (m), ``orientation_error`` (h, l, k rad), ``contact_count``
 (now), ``contacts_so_far``, ``topology``, ``reached`` (ever within the tolerances),
@@ -106,7 +105,7 @@ class HandoverEnv(gym.Env):
                  scenario_name: str | None = None, scenario_text: str = "{}", meshcat=None,
                  distance_scale: float = DEFAULT_DISTANCE_SCALE, angle_scale: float = DEFAULT_ANGLE_SCALE,
                  near_start_fraction: float = 0.0, arm_response: float = DEFAULT_RESPONSE,
-                 receiver_clearance: float | None = 0.0):
+                 receiver_clearance: float | None = None):
         super().__init__()
         if fidelity not in FIDELITIES:
             raise ValueError(f"unknown fidelity {fidelity!r}; expected one of {FIDELITIES}")

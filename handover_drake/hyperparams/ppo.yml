@@ -23,12 +23,12 @@ HandoverDrake-v0:
     gae_lambda: 0.95
     clip_range: 0.2
     ent_coef: 0.0
-    log_std_init: -2.0
+    log_std_init: -1.5
     net_arch: [64, 64]
     normalize: true
     # Half the training episodes start in front of the hand (a start-state curriculum:
     # with only the real starts, PPO alone learned to hover ~10 cm away).
-    env_kwargs: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true, distance_scale: 0.05}
+    env_kwargs: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true}
     # Warm start (handover_drake/imitation.py): behaviour cloning of the corridor servo,
     # then PPO with the actor frozen for the first steps while the critic catches up.
     imitation: {episodes: 600, epochs: 30, action_noise: 0.3, learning_rate: 1.0e-3, freeze_actor_steps: 50000}
