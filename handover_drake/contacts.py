@@ -35,6 +35,12 @@ def count_contacts_between(plant: MultibodyPlant, inspector: SceneGraphInspector
     return count
 
 
+def pair_between(pair, geometries_a: set, geometries_b: set) -> bool:
+    """Whether a SceneGraph query's geometry pair (``id_A``, ``id_B``) joins the two sets."""
+    return ((pair.id_A in geometries_a and pair.id_B in geometries_b)
+            or (pair.id_B in geometries_a and pair.id_A in geometries_b))
+
+
 def collision_geometries(plant: MultibodyPlant, models) -> set:
     """The collision GeometryIds of every body of ``models``."""
     return {g for m in models for b in plant.GetBodyIndices(m)
@@ -57,6 +63,5 @@ def object_clearance(station, station_context, X_WO: RigidTransform, max_distanc
         plant.SetFreeBodyPose(plant_context, body, X_WO_now)
     mine = set(plant.GetCollisionGeometriesForBody(body))
     human = collision_geometries(plant, [handles.schunk])
-    distances = [p.distance for p in pairs
-                 if (p.id_A in mine and p.id_B in human) or (p.id_B in mine and p.id_A in human)]
+    distances = [p.distance for p in pairs if pair_between(p, mine, human)]
     return min(distances, default=max_distance)

@@ -16,13 +16,13 @@ import numpy as np
 
 from handover_drake.grasp.topologies import get_topology
 from handover_drake.object_holds import approach_direction
+from handover_drake.systems.ppo_policy_controller import ScriptedServo
 from handover_drake.systems.twist_command import TwistScales
 
 
 class CorridorServo:
-    """``act(observation, topology)`` -> the 6-D action in [-1, 1]: ``-gain * error`` in
-    the twist's scales (full speed along the straight line to the current goal, then
-    proportional; a gain below 1 keeps the lagging arm from overshooting)."""
+    """``act(observation, topology)`` -> the 6-D action in [-1, 1]: the straight-line
+    servo (``ScriptedServo``, ``gain``) toward the current goal instead of the target."""
 
     name = "corridor"
 
@@ -30,8 +30,8 @@ class CorridorServo:
                  gain: float = 0.5):
         if back <= 0 or radius <= 0 or gain <= 0:
             raise ValueError(f"corridor servo needs back, radius and gain > 0, got {back}, {radius}, {gain}")
-        self._scale = np.r_[[scales.translation] * 3, [scales.rotation] * 3]
-        self.back, self.radius, self.gain = float(back), float(radius), float(gain)
+        self._servo = ScriptedServo(scales, gain)
+        self.back, self.radius = float(back), float(radius)
 
     def goal(self, p_TO: np.ndarray, topology: str) -> np.ndarray:
         """Where the object is sent from ``p_TO`` (in T): the target or the pre-approach point."""
@@ -44,5 +44,4 @@ class CorridorServo:
 
     def act(self, observation, topology: str) -> np.ndarray:
         observation = np.asarray(observation, dtype=float)
-        error = np.r_[observation[:3] - self.goal(observation[:3], topology), observation[3:6]]
-        return np.clip(-self.gain * error / self._scale, -1.0, 1.0)
+        return self._servo.act(np.r_[observation[:3] - self.goal(observation[:3], topology), observation[3:6]])

@@ -10,6 +10,7 @@ from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.envs.registration import MAX_EPISODE_STEPS
 from handover_drake.imitation import FreezeActor, actor_parameters, clone_into, collect_demonstrations
 from handover_drake.object_holds import approach_direction
+from handover_drake.systems.ppo_policy_controller import ScriptedServo
 
 
 def _episode(env, act, seed):
@@ -36,8 +37,7 @@ def test_corridor_servo_hands_over_the_card_where_the_straight_line_touches():
     # The straight-line servo (test_env's terminate-on-contact test) touches the card's
     # receiver within the first seeds; the corridor servo does not.
     env = HandoverEnv(topologies=("wt",), terminate_on_success=True, terminate_on_contact=True)
-    straight = [_episode(env, lambda o, t: np.clip(-np.r_[o[:3] / 0.01, o[3:6] / 0.05], -1, 1), s)["status"]
-                for s in range(3)]
+    straight = [_episode(env, lambda o, t: ScriptedServo(gain=1.0).act(o), s)["status"] for s in range(3)]
     corridor = [_episode(env, CorridorServo().act, s)["status"] for s in range(3)]
     assert "FAILURE_HUMAN_CONTACT" in straight
     assert corridor.count("SUCCESS") >= 2 and "FAILURE_HUMAN_CONTACT" not in corridor

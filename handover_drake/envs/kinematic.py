@@ -20,7 +20,7 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from handover_drake.contacts import collision_geometries, object_clearance
+from handover_drake.contacts import collision_geometries, object_clearance, pair_between
 from handover_drake.envs.episodes import EpisodeSpec
 from handover_drake.envs.receiver_target import receiver_target
 from handover_drake.hand.schunk import set_schunk_posture
@@ -106,8 +106,7 @@ class KinematicHandover:
 
     def contact_count(self) -> int:
         pairs = self._query_port.Eval(self._context).ComputePointPairPenetration()
-        human, others = self._human, self._others
-        return sum(1 for p in pairs if (p.id_A in human and p.id_B in others) or (p.id_B in human and p.id_A in others))
+        return sum(1 for p in pairs if pair_between(p, self._human, self._others))
 
     def _set_arm(self, q: np.ndarray) -> None:
         self._q = q
