@@ -3,12 +3,13 @@
     python benchmarks/target_clearance.py [--trials 100] [--seed 0]
 
 For the evaluation's seeded trials (``evaluate.trial_seed``: the same receivers and
-postures), the target of paper eq. 1 is estimated from the receiver's keypoints; with
-the object placed exactly there, the smallest signed distance to the Schunk hand is
-measured (``KinematicHandover.object_clearance``). A trial whose target clearance is
-<= 0 fails for any policy that brings the object to the exact target; one with a few
-millimetres leaves little room for the arm's tracking error. Prints a table per topology;
-the last line is a one-line summary.
+postures), the target is estimated from the receiver's keypoints, by paper eq. 1 alone
+and by eq. 1 backed out of the keypoints' fingers (``grasp.target_refinement``, what the
+env and the station use); with the object placed exactly there, the smallest signed
+distance to the Schunk hand is measured (``KinematicHandover.object_clearance``). A trial
+whose target clearance is <= 0 fails for any policy that brings the object to the exact
+target; one with a few millimetres leaves little room for the arm's tracking error.
+Prints a table per topology; the last line is a one-line summary.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 
 from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.evaluate import trial_seed
+from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.topologies import TOPOLOGIES
 
 
@@ -27,22 +29,30 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    print(f"{'topology':8s} {'trials':>6s} {'touching':>9s} {'< 2 mm':>7s} {'p10 mm':>7s} {'median mm':>10s}")
-    touching_all, total = 0, 0
+    print(f"{'topology':8s} {'trials':>6s} {'eq.1 touching':>13s} {'touching':>9s} {'moved':>6s} {'< 2 mm':>7s} "
+          f"{'p10 mm':>7s} {'median mm':>10s}")
+    totals = np.zeros(3, dtype=int)
     for topology in TOPOLOGIES:
         env = HandoverEnv(fidelity="kinematic", topologies=(topology,))  # every draw, as the evaluation
-        clearances = []
+        rows = []
         for trial in range(args.trials):
             env.reset(seed=trial_seed(args.seed, topology, trial))
-            clearances.append(env.backend.object_clearance(env.backend.X_WT))
-        c = np.asarray(clearances) * 1000.0
-        touching = int(np.sum(c <= 0.0))
-        touching_all, total = touching_all + touching, total + len(c)
-        print(f"{topology:8s} {len(c):6d} {touching / len(c):9.0%} {np.mean(c < 2.0):7.0%} "
-              f"{np.percentile(c, 10):7.1f} {np.median(c):10.1f}")
-    print(f"summary: the estimated target touches the hand in {touching_all}/{total} trials "
-          f"({touching_all / total:.1%}): success <= {1 - touching_all / total:.1%} for a policy that goes exactly there")
-
+            backend = env.backend
+            keypoints = backend.station.GetOutputPort("schunk.keypoints").Eval(backend.station_context).reshape(21, 3)
+            X_WT_eq1 = estimate_object_pose(keypoints, topology)
+            moved = not X_WT_eq1.IsNearlyEqualTo(backend.X_WT, 1e-12)
+            rows.append((backend.object_clearance(X_WT_eq1), backend.object_clearance(backend.X_WT), moved))
+        eq1, refined, moved = (np.array(column) for column in zip(*rows))
+        eq1, refined = 1000.0 * eq1, 1000.0 * refined
+        counts = np.array([np.sum(eq1 <= 0.0), np.sum(refined <= 0.0), len(refined)])
+        totals += counts
+        print(f"{topology:8s} {len(refined):6d} {counts[0] / len(refined):13.0%} {counts[1] / len(refined):9.0%} "
+              f"{np.mean(moved):6.0%} {np.mean(refined < 2.0):7.0%} {np.percentile(refined, 10):7.1f} "
+              f"{np.median(refined):10.1f}")
+    eq1_touching, touching, total = totals
+    print(f"summary: the target touches the hand in {touching}/{total} trials ({touching / total:.1%}; eq. 1 alone "
+          f"{eq1_touching}/{total}, {eq1_touching / total:.1%}): success <= {1 - touching / total:.1%} for a policy "
+          f"that goes exactly there")
 
 if __name__ == "__main__":
     main()

@@ -23,7 +23,7 @@ from rich.table import Table
 from tqdm import tqdm
 
 from handover_drake.files import write_text_atomic
-from handover_drake.grasp.pose_estimation import estimate_object_pose
+from handover_drake.grasp.target_refinement import refined_object_pose
 from handover_drake.grasp.topologies import TOPOLOGIES, get_topology
 from handover_drake.hand.schunk_postures import template_postures
 from handover_drake.object_holds import approach_direction
@@ -54,11 +54,12 @@ def record_html(meshcat: Meshcat) -> str:
 
 
 def receiver_target(station, code: str):
-    """The hand-chosen target: paper eq. 1 on the receiver's keypoints with the known topology
+    """The hand-chosen target: paper eq. 1 on the receiver's keypoints with the known topology,
+    backed out of the fingers (``grasp.target_refinement``)
     (the station's classifier path is shown by its target marker but not trusted here)."""
     context = station.CreateDefaultContext()
     keypoints = station.GetOutputPort("schunk.keypoints").Eval(context).reshape(21, 3)
-    return estimate_object_pose(keypoints, code)
+    return refined_object_pose(keypoints, code)
 
 
 def main(argv=None) -> int:

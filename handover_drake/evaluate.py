@@ -7,7 +7,10 @@ For each topology, ``--trials`` seeded trials (trial i of topology t uses seed
 ``seed + 1000 * index(t) + i``: the same receivers, postures and starts for every
 policy) in the dynamic fidelity. A trial: the policy acts until the object is within
 the default tolerances (15 mm, 0.1 rad per axis) or the step limit, then keeps acting
-``SETTLE_STEPS`` steps (the receiver closes on the pose it is given); then, unless
+until the object is within ``CLOSING_GATE`` of the target (the last stage of the authors'
+placement, DESIGN.md §5), at most ``SETTLE_STEPS`` steps: the receiver closes on the
+pose it is given, and a pinch does not hold an object a few millimetres short (the held
+rate of a card placed 0 / 4 / 8 mm back along its approach: 12 / 3 / 0 of 12). Then, unless
 the robot or the object has touched the human hand, the hand closes, the grasp weld
 releases and the object must stay in the hand for 1 s
 (``DynamicHandover.close_and_hold``). Status: SUCCESS, FAILURE_HUMAN_CONTACT,
@@ -44,7 +47,8 @@ from handover_drake.grasp.topologies import TOPOLOGIES
 from handover_drake.systems.ppo_policy_controller import MODEL_FILES, ScriptedServo, load_trained_policy
 from handover_drake.systems.twist_command import CONTROL_PERIOD
 
-SETTLE_STEPS = 5
+SETTLE_STEPS = 20  # at most 2 s after the tolerances are first reached
+CLOSING_GATE = 0.003  # m: the receiver's hand closes once the object is this close
 # As the demo: the closing hand holds its objects more reliably with hydroelastic contact.
 DEFAULT_SCENARIO = "hydroelastic"
 POSITION_SWEEP = (0.003, 0.005, 0.007, 0.010, 0.015, 0.020, 0.030, 0.060)  # m, DESIGN.md §5
@@ -70,7 +74,7 @@ def run_trial(env: HandoverEnv, policy, seed: int) -> dict:
         done = done or terminated
         if done:
             settle += 1
-            if settle > SETTLE_STEPS:
+            if settle > SETTLE_STEPS or info["distance"] <= CLOSING_GATE:
                 break
     record = {"topology": info["topology"], "seed": seed, "policy": policy.name, "steps": steps,
               "distance": info["distance"], "orientation_error": [float(v) for v in info["orientation_error"]],
@@ -217,7 +221,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
     env_kwargs = {k: v for k, v in config.env_kwargs.items() if k not in ("fidelity", "topologies", "meshcat",
                                                                          "terminate_on_success",
                                                                          "terminate_on_contact",
-                                                                         "near_start_fraction")}
+                                                                         "near_start_fraction", "receiver_clearance")}
     if fidelity == "dynamic":
         env_kwargs["scenario_name"] = scenario
     out_dir = Path(out_dir) if out_dir else run_dir / "evaluation"

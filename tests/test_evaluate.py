@@ -2,10 +2,13 @@
 
 import json
 
+import numpy as np
 import pytest
 
+from handover_drake.corridor_servo import CorridorServo
+from handover_drake.envs.handover_env import HandoverEnv
+from handover_drake.evaluate import CLOSING_GATE, run_trial, sweep_success
 from handover_drake.evaluate import main as evaluate_main
-from handover_drake.evaluate import sweep_success
 from handover_drake.systems.ppo_policy_controller import load_trained_policy
 from handover_drake.train import main as train_main
 
@@ -61,3 +64,26 @@ def test_missing_or_corrupt_run_gives_clear_errors(tiny_run, tmp_path):
         load_trained_policy(broken, "final")
     with pytest.raises(ValueError, match="trials"):
         evaluate_main([str(tiny_run), "--trials", "0"])
+
+
+class _CorridorTo:
+    """The corridor servo of rc to a point ``offset`` (m) back along T's x (rc's approach
+    direction): with an offset it reaches the tolerances, never the closing gate."""
+
+    name = "corridor_to"
+
+    def __init__(self, offset: float):
+        self.offset = offset
+        self.servo = CorridorServo()
+
+    def act(self, observation):
+        return self.servo.act(np.r_[observation[:3] - [self.offset, 0.0, 0.0], observation[3:6]], "rc")
+
+
+def test_a_trial_closes_at_the_gate_or_after_the_settle_steps():
+    env = HandoverEnv(fidelity="kinematic", topologies=("rc",), terminate_on_success=True)
+    closer = run_trial(env, _CorridorTo(0.0), seed=3)
+    assert closer["status"] == "SUCCESS" and closer["distance"] <= CLOSING_GATE
+    stand_off = run_trial(env, _CorridorTo(0.008), seed=3)
+    assert stand_off["status"] == "SUCCESS" and stand_off["distance"] > CLOSING_GATE
+    assert stand_off["steps"] > closer["steps"]

@@ -9,7 +9,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from handover_drake.grasp import TOPOLOGIES
 from handover_drake.grasp.classifier import GraspClassifier
 from handover_drake.grasp.dataset import make_dataset
-from handover_drake.grasp.pose_estimation import estimate_object_pose
+from handover_drake.grasp.target_refinement import refined_object_pose
 from handover_drake.systems.grasp_topology_classifier import GraspTopologyClassifier
 from handover_drake.systems.object_pose_estimator import ObjectPoseEstimator
 
@@ -40,7 +40,7 @@ def test_diagram_matches_functions(classifier, sample):
     assert np.allclose(recogniser.GetOutputPort("probabilities").Eval(recogniser.GetMyContextFromRoot(context)),
                        probabilities[0], atol=1e-6)
     X_WT = estimator.GetOutputPort("X_WT").Eval(estimator.GetMyContextFromRoot(context))
-    assert X_WT.IsNearlyEqualTo(estimate_object_pose(keypoints, labels[0]), 1e-12)
+    assert X_WT.IsNearlyEqualTo(refined_object_pose(keypoints, labels[0]), 1e-12)
 
 
 def test_pose_estimator_rejects_a_bad_topology_index():

@@ -43,7 +43,7 @@ def _interpolate(X_A: RigidTransform, X_B: RigidTransform, fraction: float) -> R
 class KinematicHandover:
     """One station driven kinematically. ``reset(spec, target_source)`` poses the
     receiver and the arm; ``step(action)`` moves them; ``X_WO``, ``X_WT``,
-    ``contact_count``, ``closed_posture`` describe the current state."""
+    ``contact_count``, ``closed_posture``, ``station_context`` describe the current state."""
 
     def __init__(self, station: HandoverStation, scales: TwistScales, response: float = DEFAULT_RESPONSE):
         if not 0.0 < response <= 1.0:
@@ -99,6 +99,11 @@ class KinematicHandover:
         if not np.all(np.isfinite(q)):
             raise RuntimeError("kinematic differential IK produced non-finite joint positions")
         self._set_arm(q)
+
+    @property
+    def station_context(self):
+        """The station's context (the receiver's posture, the arm, the object)."""
+        return self._context
 
     def object_clearance(self, X_WO: RigidTransform) -> float:
         """``contacts.object_clearance`` of the object at ``X_WO`` (m)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydrake.math import RigidTransform
 
-from handover_drake.grasp.pose_estimation import estimate_object_pose
+from handover_drake.grasp.target_refinement import refined_object_pose
 
 TARGET_SOURCES = ("keypoints", "station")
 
@@ -14,9 +14,11 @@ def receiver_target(station, station_context, topology: str, source: str) -> Rig
 
     ``source`` "station": the station's own chain (keypoints -> topology classifier ->
     object pose estimator, ``target.X_WT`` output; needs a scenario with
-    ``target_from_keypoints: true``). "keypoints": ``estimate_object_pose`` on the same
-    keypoints with the episode's true ``topology`` (a perfect classifier: trains the
-    controller without the classifier's errors). Never the object's ground-truth pose.
+    ``target_from_keypoints: true``). "keypoints": the same estimate
+    (``grasp.target_refinement.refined_object_pose``: eq. 1, backed out of the fingers)
+    on the same keypoints with the episode's true ``topology`` (a perfect classifier:
+    trains the controller without the classifier's errors). Never the object's
+    ground-truth pose.
     """
     if source not in TARGET_SOURCES:
         raise ValueError(f"unknown target source {source!r}; expected one of {TARGET_SOURCES}")
@@ -25,4 +27,4 @@ def receiver_target(station, station_context, topology: str, source: str) -> Rig
             raise ValueError("target source 'station' needs a scenario with target_from_keypoints: true")
         return station.GetOutputPort("target.X_WT").Eval(station_context)
     keypoints = station.GetOutputPort("schunk.keypoints").Eval(station_context).reshape(21, 3)
-    return estimate_object_pose(keypoints, topology)
+    return refined_object_pose(keypoints, topology)

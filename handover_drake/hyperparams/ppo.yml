@@ -8,9 +8,10 @@ HandoverDrake-v0:
     # Tuned for this task. PPO on eq. 2 alone learns the straight line to the target,
     # which touches the receiver's hand in about a third of the trials; so PPO starts from
     # a behaviour-cloned corridor servo (`imitation`, handover_drake/imitation.py) and
-    # fine-tunes on eq. 2 with a small learning rate and exploration noise (std 0.22), the
-    # episode ending at the first touch of the hand (as an evaluation trial does). A
-    # small network, large rollouts and batches and a short horizon (gamma 0.98 ~ 50
+    # fine-tunes on eq. 2 with a small learning rate and exploration noise (std 0.14), the
+    # episode ending at the first touch of the hand (as an evaluation trial does). eq. 2's
+    # distance in 2 cm units: in 10 cm units PPO came to rest 7.6 mm short of the target,
+    # where a pinch does not hold a card; in 2 cm units 1 mm. A small network, large rollouts and batches and a short horizon (gamma 0.98 ~ 50
     # steps, about one approach) suit the dense reward.
     policy: MlpPolicy
     n_envs: 1  # one process: on 2 cores a second env process was slower (benchmarks/env_speed.py)
@@ -23,12 +24,15 @@ HandoverDrake-v0:
     gae_lambda: 0.95
     clip_range: 0.2
     ent_coef: 0.0
-    log_std_init: -1.5
+    log_std_init: -2.0
     net_arch: [64, 64]
     normalize: true
     # Half the training episodes start in front of the hand (a start-state curriculum:
-    # with only the real starts, PPO alone learned to hover ~10 cm away).
-    env_kwargs: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true}
+    # with only the real starts, PPO alone learned to hover ~10 cm away). Receivers whose
+    # target leaves the object less than 2 mm are redrawn in training only: going in
+    # there teaches PPO nothing but to stop short.
+    env_kwargs: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true, distance_scale: 0.02,
+                 receiver_clearance: 0.002}
     # Warm start (handover_drake/imitation.py): behaviour cloning of the corridor servo,
     # then PPO with the actor frozen for the first steps while the critic catches up.
     imitation: {episodes: 600, epochs: 30, action_noise: 0.3, learning_rate: 1.0e-3, freeze_actor_steps: 50000}

@@ -7,17 +7,19 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Context, LeafSystem
 
-from handover_drake.grasp.pose_estimation import estimate_object_pose
+from handover_drake.grasp.target_refinement import refined_object_pose
 from handover_drake.grasp.topologies import TOPOLOGIES
 
 
 class ObjectPoseEstimator(LeafSystem):
-    """``estimate_object_pose`` (paper eq. 1 / the "wt" rule) as a LeafSystem.
+    """``refined_object_pose`` (paper eq. 1 / the "wt" rule, then backed out of the
+    keypoints' fingers: ``grasp.target_refinement``) as a LeafSystem.
 
     Inputs ``keypoints``: 63-vector, (21, 3) row-major, world frame, metres;
     ``topology``: 1-vector, the topology index into ``TOPOLOGIES`` (as output by
     ``GraspTopologyClassifier``). Output ``X_WT``: abstract RigidTransform, origin p_m,
-    +z the object axis, +x the palm normal made orthogonal (see ``pose_estimation``).
+    +z the object axis, +x the palm normal made orthogonal (see ``pose_estimation``),
+    slid back along the object's approach where the object would cut into the fingers.
     Computed on demand and cached on the two inputs; a non-integer or out-of-range
     topology index raises ValueError. All-NaN keypoints (no hand found yet) give a
     target at a NaN position (consumers such as TargetMarker skip non-finite poses).
@@ -40,4 +42,4 @@ class ObjectPoseEstimator(LeafSystem):
         if np.all(np.isnan(keypoints)):
             output.set_value(RigidTransform(np.full(3, np.nan)))
             return
-        output.set_value(estimate_object_pose(keypoints, TOPOLOGIES[index]))
+        output.set_value(refined_object_pose(keypoints, TOPOLOGIES[index]))
