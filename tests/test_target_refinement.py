@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
+from handover_drake.envs.handover_env import HandoverEnv
+from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.target_refinement import (
     FINGER_RADIUS,
     STEP,
@@ -50,3 +52,20 @@ def test_a_target_in_the_fingers_slides_back_along_the_approach_until_clear():
     assert shift[0] == pytest.approx(0.035 + FINGER_RADIUS - 0.025, abs=0.002)
     assert keypoint_clearance(X_refined, keypoints, "ball") >= 0.0
     assert keypoint_clearance(RigidTransform(shift - [STEP, 0.0, 0.0]), keypoints, "ball") < 0.0
+
+
+def test_the_envs_target_is_eq1_backed_out_of_the_fingers():
+    env = HandoverEnv(fidelity="kinematic", topologies=("rp",))
+    moved = 0
+    for seed in range(30):
+        env.reset(seed=seed)
+        backend = env.backend
+        keypoints = backend.station.GetOutputPort("schunk.keypoints").Eval(backend.station_context).reshape(21, 3)
+        X_WT_eq1 = estimate_object_pose(keypoints, "rp")
+        if keypoint_clearance(X_WT_eq1, keypoints, "pen") < 0.0:
+            moved += 1
+            assert not backend.X_WT.IsNearlyEqualTo(X_WT_eq1, 1e-9)
+            assert backend.object_clearance(backend.X_WT) > backend.object_clearance(X_WT_eq1)
+        else:
+            assert backend.X_WT.IsExactlyEqualTo(X_WT_eq1)
+    assert moved > 0  # rp: 11 % of the evaluation's receivers (benchmarks/target_clearance.py)

@@ -43,7 +43,8 @@ def _interpolate(X_A: RigidTransform, X_B: RigidTransform, fraction: float) -> R
 class KinematicHandover:
     """One station driven kinematically. ``reset(spec, target_source)`` poses the
     receiver and the arm; ``step(action)`` moves them; ``X_WO``, ``X_WT``,
-    ``contact_count``, ``closed_posture``, ``station_context`` describe the current state."""
+    ``contact_count``, ``closed_posture``, ``arm_positions``, ``station_context`` describe the
+    current state; ``move_arm_toward(X_WO)`` places the object by IK."""
 
     def __init__(self, station: HandoverStation, scales: TwistScales, response: float = DEFAULT_RESPONSE):
         if not 0.0 < response <= 1.0:
@@ -75,14 +76,14 @@ class KinematicHandover:
         self.X_WT = receiver_target(self.station, self._context, spec.topology, target_source)
         self._set_arm(np.clip(spec.sawyer_start, self._q_lower, self._q_upper))
         if spec.X_TO_start is not None:
-            self._move_arm_toward(self.X_WT @ spec.X_TO_start, START_IK_ITERATIONS)
+            self.move_arm_toward(self.X_WT @ spec.X_TO_start, START_IK_ITERATIONS)
         self._X_WD = self.X_WO
 
     def step(self, action) -> None:
         self._X_WD = integrate_twist(self._X_WD, action, self.X_WT, self.X_WO, self._scales)
-        self._move_arm_toward(_interpolate(self.X_WO, self._X_WD, self._response), IK_ITERATIONS)
+        self.move_arm_toward(_interpolate(self.X_WO, self._X_WD, self._response), IK_ITERATIONS)
 
-    def _move_arm_toward(self, X_WGoal: RigidTransform, iterations: int) -> None:
+    def move_arm_toward(self, X_WGoal: RigidTransform, iterations: int = START_IK_ITERATIONS) -> None:
         """Damped-least-squares IK steps from the current arm joints toward ``X_WGoal``."""
         q = self._q
         plant, context, frame = self._control_plant, self._control_context, self._held_frame
@@ -99,6 +100,11 @@ class KinematicHandover:
         if not np.all(np.isfinite(q)):
             raise RuntimeError("kinematic differential IK produced non-finite joint positions")
         self._set_arm(q)
+
+    @property
+    def arm_positions(self) -> np.ndarray:
+        """The Sawyer's 7 joint positions now."""
+        return self._q.copy()
 
     @property
     def station_context(self):

@@ -19,7 +19,7 @@ of largest clearance within it. A target with room is left as it is.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from pydrake.geometry import Box, Cylinder, SceneGraph, Sphere
@@ -63,7 +63,7 @@ def _shape_sdf(shape):
     raise ValueError(f"target refinement knows spheres, cylinders and boxes, not {type(shape).__name__}")
 
 
-@lru_cache(maxsize=None)
+@cache
 def object_sdf(object_name: str):
     """The signed distance function of the collision shape of ``models/sdf/objects/<name>.sdf``."""
     plant = MultibodyPlant(0.0)
