@@ -1,12 +1,12 @@
 """How far from the target the receiver's hand still holds the object when it closes.
 
     python benchmarks/closing_tolerance.py [--topologies wt rp ...] [--receivers 12]
-                                           [--offsets 0 4 8 12] [--seed 500]
+                                           [--offsets 0 4 8 12] [--direction X Y Z] [--seed 500]
 
 For each topology and receiver (seeds ``seed + 1000 * index + i``, outside the
 evaluation's 0-99), the arm is set by differential IK (``KinematicHandover``) so that the
-object sits ``offset`` mm back from the estimated target along its approach direction,
-then the dynamic station (scenario ``hydroelastic``, as the evaluation) starts there,
+object sits ``offset`` mm back from the estimated target along its approach direction
+(or along ``--direction``, in the target frame T), then the dynamic station (scenario ``hydroelastic``, as the evaluation) starts there,
 holds still 0.5 s and runs the closing check (``DynamicHandover.close_and_hold``: close,
 release, 1 s). Counts held objects and touches of the hand. Prints a table per
 topology; the last line is a one-line summary.
@@ -31,11 +31,15 @@ PLACING_IK_ITERATIONS = 300
 STILL_STEPS = 5  # 0.5 s
 
 
-def held_from(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, offset: float) -> tuple[bool, bool]:
-    """(held, touched) of the receiver of ``seed`` closing on the object ``offset`` (m) back."""
+def held_from(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, offset: float,
+              direction_T=None) -> tuple[bool, bool]:
+    """(held, touched) of the receiver of ``seed`` closing on the object ``offset`` (m)
+    from the target along ``direction_T`` (default: back along the approach)."""
     kinematic.reset(seed=seed)
     backend = kinematic.backend
-    u = np.asarray(approach_direction(get_topology(backend.station.scenario.topology).object_name), dtype=float)
+    topology = backend.station.scenario.topology
+    u = np.asarray(direction_T if direction_T is not None else
+                   approach_direction(get_topology(topology).object_name), dtype=float)
     backend.move_arm_toward(backend.X_WT @ RigidTransform(offset * u / np.linalg.norm(u)), PLACING_IK_ITERATIONS)
     dynamic.reset(seed=seed)
     dynamic.backend.reset(dataclasses.replace(dynamic.episode, sawyer_start=backend.arm_positions), "keypoints")
@@ -52,6 +56,7 @@ def main() -> None:
     parser.add_argument("--topologies", nargs="+", default=list(TOPOLOGIES), choices=TOPOLOGIES)
     parser.add_argument("--receivers", type=int, default=12)
     parser.add_argument("--offsets", nargs="+", type=float, default=[0.0, 4.0, 8.0, 12.0], help="mm")
+    parser.add_argument("--direction", nargs=3, type=float, help="offset direction in T (default: the approach)")
     parser.add_argument("--seed", type=int, default=500)
     args = parser.parse_args()
     print(f"{'topology':8s} " + " ".join(f"{f'{o:g} mm held':>11s}" for o in args.offsets) + "  touched")
@@ -61,7 +66,7 @@ def main() -> None:
         dynamic = HandoverEnv(fidelity="dynamic", topologies=(topology,), start_noise=0.0,
                               scenario_name="hydroelastic")
         seeds = [args.seed + 1000 * TOPOLOGIES.index(topology) + i for i in range(args.receivers)]
-        outcomes = np.array([[held_from(kinematic, dynamic, s, o / 1000.0) for s in seeds] for o in args.offsets])
+        outcomes = np.array([[held_from(kinematic, dynamic, s, o / 1000.0, args.direction) for s in seeds] for o in args.offsets])
         held_at += outcomes[:, :, 0].sum(axis=1)
         print(f"{topology:8s} " + " ".join(f"{f'{int(h)}/{len(seeds)}':>11s}" for h in outcomes[:, :, 0].sum(axis=1))
               + f"  {int(outcomes[:, :, 1].sum())}")

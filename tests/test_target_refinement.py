@@ -8,10 +8,12 @@ from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.target_refinement import (
     FINGER_RADIUS,
+    HOLD_OFFSETS_T,
     STEP,
     clear_of_fingers,
     keypoint_clearance,
     object_sdf,
+    refined_object_pose,
 )
 from handover_drake.hand.keypoints import KEYPOINT_INDEX
 
@@ -69,3 +71,13 @@ def test_the_envs_target_is_eq1_backed_out_of_the_fingers():
         else:
             assert backend.X_WT.IsExactlyEqualTo(X_WT_eq1)
     assert moved > 0  # rp: 11 % of the evaluation's receivers (benchmarks/target_clearance.py)
+
+
+def test_the_rc_target_moves_by_its_hold_offset_before_the_clearance():
+    keypoints = _hand_far_away()
+    X_WT_eq1 = estimate_object_pose(keypoints, "rc")
+    expected = clear_of_fingers(X_WT_eq1 @ RigidTransform(HOLD_OFFSETS_T["rc"]), keypoints, "rc")
+    assert refined_object_pose(keypoints, "rc").IsExactlyEqualTo(expected)
+    assert "wc" not in HOLD_OFFSETS_T
+    assert refined_object_pose(keypoints, "wc").IsExactlyEqualTo(
+        clear_of_fingers(estimate_object_pose(keypoints, "wc"), keypoints, "wc"))

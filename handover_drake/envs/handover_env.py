@@ -26,7 +26,7 @@ start touching the human hand is redrawn. With ``receiver_clearance`` (m) set, s
 receiver with no room for the object: one whose estimated target, the object placed
 exactly there, leaves no more than that between the object and the hand
 (``contacts.object_clearance``, the hand's true geometry; ``benchmarks/target_clearance.py``
-counts 6.7 % of the evaluation's receivers touching at 0 m). A training option: the
+counts 3.5 % of the evaluation's receivers touching at 0 m). A training option: the
 default None keeps every draw, and the evaluation always does.
 
 ``info``: ``distance`` (m), ``orientation_error`` (h, l, k rad), ``contact_count``

@@ -15,6 +15,10 @@ at the target, the target slides back along the object's approach direction
 (``object_holds.approach_direction``), in steps of ``STEP``, to the first pose that
 clears every capsule by ``margin``; at most ``max_shift``, and if none clears, the pose
 of largest clearance within it. A target with room is left as it is.
+
+``refined_object_pose`` first moves the eq. 1 pose by the topology's ``HOLD_OFFSETS_T``
+(where the closing hand holds the object better, measured by the closing check on
+receivers outside the evaluation's seeds), then applies ``clear_of_fingers``.
 """
 
 from __future__ import annotations
@@ -37,6 +41,11 @@ FINGER_RADIUS = 0.0095  # m: a finger's half thickness (SVH proximal links, an a
 STEP = 0.001  # m
 DEFAULT_MARGIN = 0.0  # m
 DEFAULT_MAX_SHIFT = 0.03  # m
+# Where the closing hand holds the object better than at eq. 1's point (m, in T). rc: the
+# disk 6 mm toward the wrist along its axis and 3 mm along -y; the closing check
+# (benchmarks/closing_tolerance.py, 12 receivers outside the evaluation's seeds) held 9 of
+# 12 at eq. 1's point and 12 of 12 at 4 and at 8 mm along (0, -0.5, -0.85).
+HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.0051)}
 _POINTS_PER_BONE = 8
 _THUMB_TIP = FINGERTIPS["thumb"]
 
@@ -124,6 +133,8 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: flo
 
 def refined_object_pose(keypoints, topology: str) -> RigidTransform:
     """The target of a hand (21, 3) and a topology: paper eq. 1 / the "wt" rule
-    (``pose_estimation.estimate_object_pose``), then ``clear_of_fingers``."""
+    (``pose_estimation.estimate_object_pose``), moved by the topology's ``HOLD_OFFSETS_T``,
+    then ``clear_of_fingers``."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
-    return clear_of_fingers(estimate_object_pose(keypoints, topology), keypoints, topology)
+    X_WT = estimate_object_pose(keypoints, topology) @ RigidTransform(HOLD_OFFSETS_T.get(topology, np.zeros(3)))
+    return clear_of_fingers(X_WT, keypoints, topology)
