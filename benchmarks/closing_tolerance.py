@@ -38,9 +38,11 @@ def held_from(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, offset: f
     kinematic.reset(seed=seed)
     backend = kinematic.backend
     topology = backend.station.scenario.topology
-    u = np.asarray(direction_T if direction_T is not None else
-                   approach_direction(get_topology(topology).object_name), dtype=float)
-    backend.move_arm_toward(backend.X_WT @ RigidTransform(offset * u / np.linalg.norm(u)), PLACING_IK_ITERATIONS)
+    if direction_T is None:
+        u = approach_direction(get_topology(topology).object_name)
+    else:
+        u = np.asarray(direction_T, dtype=float) / np.linalg.norm(direction_T)
+    backend.move_arm_toward(backend.X_WT @ RigidTransform(offset * u), PLACING_IK_ITERATIONS)
     dynamic.reset(seed=seed)
     dynamic.backend.reset(dataclasses.replace(dynamic.episode, sawyer_start=backend.arm_positions), "keypoints")
     touched = False

@@ -35,8 +35,7 @@ class CorridorServo:
 
     def goal(self, p_TO: np.ndarray, topology: str) -> np.ndarray:
         """Where the object is sent from ``p_TO`` (in T): the target or the pre-approach point."""
-        u = np.asarray(approach_direction(get_topology(topology).object_name), dtype=float)
-        u /= np.linalg.norm(u)
+        u = approach_direction(get_topology(topology).object_name)
         along = float(p_TO @ u)
         on_corridor = (0.0 <= along <= self.back + self.radius
                        and np.linalg.norm(p_TO - along * u) <= self.radius)

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from handover_drake.robots import AR10_OPEN, SAWYER_NAMED_POSES
@@ -61,10 +63,11 @@ def presenting_joints(object_name: str) -> tuple[float, ...]:
     return _CARD_PRESENT if object_name == "card" else tuple(SAWYER_NAMED_POSES["neutral"])
 
 
-def approach_direction(object_name: str) -> tuple[float, float, float]:
-    """The direction (in T, not normalised) the object approaches its target from."""
+def approach_direction(object_name: str) -> np.ndarray:
+    """The unit direction (3,) in T the object approaches its target from."""
     object_hold_pose(object_name)
-    return _APPROACH_FROM_T.get(object_name, (1.0, 0.0, 0.0))
+    direction = np.asarray(_APPROACH_FROM_T.get(object_name, (1.0, 0.0, 0.0)), dtype=float)
+    return direction / np.linalg.norm(direction)
 
 
 def object_hold_pose(object_name: str) -> RigidTransform:

@@ -24,8 +24,7 @@ def _episode(env, act, seed):
 
 def test_corridor_servo_goes_round_to_the_pre_approach_point_then_straight_in():
     servo = CorridorServo(back=0.1, radius=0.01, gain=1.0)
-    u = np.asarray(approach_direction("card"), dtype=float)
-    u /= np.linalg.norm(u)
+    u = approach_direction("card")
     beside = np.r_[np.cross(u, [0.0, 0.0, 1.0]) * 0.1, np.zeros(4)]
     np.testing.assert_allclose(servo.goal(beside[:3], "wt"), 0.1 * u)
     on_corridor = np.r_[0.05 * u, np.zeros(4)]

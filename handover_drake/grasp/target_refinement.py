@@ -106,11 +106,14 @@ def finger_points(keypoints: np.ndarray) -> np.ndarray:
     return np.concatenate(points)
 
 
+def _clearance(X_WO: RigidTransform, p_WP: np.ndarray, sdf) -> float:
+    return float(sdf(X_WO.inverse().multiply(p_WP.T).T).min() - FINGER_RADIUS)
+
+
 def keypoint_clearance(X_WO: RigidTransform, keypoints: np.ndarray, object_name: str) -> float:
     """The smallest distance (m) between the object at X_WO and the keypoints' finger
     capsules (``finger_points``); negative where they overlap."""
-    p_OP = X_WO.inverse().multiply(finger_points(keypoints).T).T
-    return float(object_sdf(object_name)(p_OP).min() - FINGER_RADIUS)
+    return _clearance(X_WO, finger_points(keypoints), object_sdf(object_name))
 
 
 def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: float = DEFAULT_MARGIN,
@@ -118,12 +121,12 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: flo
     """X_WT, slid back along the object's approach direction until the object clears the
     keypoints' finger capsules by ``margin`` (m); see the module docstring."""
     object_name = get_topology(topology).object_name
-    u = np.asarray(approach_direction(object_name), dtype=float)
-    u /= np.linalg.norm(u)
+    u = approach_direction(object_name)
+    p_WP, sdf = finger_points(keypoints), object_sdf(object_name)
     best, best_clearance = X_WT, -np.inf
     for shift in np.arange(0.0, max_shift + 0.5 * STEP, STEP):
         X = X_WT @ RigidTransform(shift * u)
-        clearance = keypoint_clearance(X, keypoints, object_name)
+        clearance = _clearance(X, p_WP, sdf)
         if clearance >= margin:
             return X
         if clearance > best_clearance:
