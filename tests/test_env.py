@@ -10,6 +10,8 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.pose_error import within_tolerances
 from handover_drake.envs.registration import ENV_ID, MAX_EPISODE_STEPS, register_envs
+from handover_drake.systems.ppo_policy_controller import ScriptedServo
+from handover_drake.systems.twist_command import TwistScales, integrate_twist
 from handover_drake.systems.handover_reward import (
     DEFAULT_ALPHA,
     DEFAULT_ANGLE_SCALE,
@@ -223,3 +225,35 @@ def test_a_receiver_with_no_room_for_the_object_can_be_redrawn():
     for seed in touching[:3]:
         default.reset(seed=seed)
         assert default.backend.object_clearance(default.backend.X_WT) > 0.0
+
+
+def test_the_translation_slows_near_the_target_and_the_overshoot_stays_small():
+    scales = TwistScales()
+    assert scales.translation_step(0.10) == pytest.approx(0.01)
+    assert scales.translation_step(0.015) == pytest.approx(0.005)
+    assert scales.translation_step(0.0) == pytest.approx(0.001)
+    assert TwistScales(slowdown_radius=0.0).translation_step(0.0) == pytest.approx(0.01)
+    X_WT = RigidTransform([0.5, 0.0, 0.3])
+    full = np.array([1.0, 0, 0, 0, 0, 0])
+    near = integrate_twist(X_WT, full, X_WT, X_WT, scales)
+    assert np.linalg.norm(near.translation() - X_WT.translation()) == pytest.approx(0.001)
+    with pytest.raises(ValueError, match="slowest"):
+        TwistScales(slowest=0.0)
+    # From 6 cm in front of the target, full speed along -x of T until the object passes
+    # the target, then stop: how far past it the object comes to rest.
+    servo, in_front = ScriptedServo(), np.array([0.06, 0.0, 0.0])
+    overshoot = {}
+    for radius in (0.0, 0.03):
+        env = HandoverEnv(topologies=("wc",), slowdown_radius=radius)
+        observation, _ = env.reset(seed=7)
+        for _ in range(60):
+            observation, *_ = env.step(servo.act(np.r_[observation[:3] - in_front, observation[3:6]]))
+        for _ in range(20):
+            if observation[0] <= 0.0:
+                break
+            observation, *_ = env.step(np.array([-1.0, 0, 0, 0, 0, 0]))
+        for _ in range(10):
+            observation, *_ = env.step(np.zeros(6))
+        overshoot[radius] = -observation[0]
+    assert overshoot[0.0] > 0.005
+    assert overshoot[0.03] < 0.003

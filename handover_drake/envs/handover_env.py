@@ -9,7 +9,7 @@ reset through the context; (2) the kinematic fidelity runs no Simulator at all;
 ``terminated``, while we need ``info`` filled and timeouts ``truncated``.
 
 Spaces: action Box(-1, 1, (6,)) (``systems.twist_command``: 1 cm and 0.05 rad per
-0.1 s step, in the target frame T); observation Box(7) (``systems.handover_observation``:
+0.1 s step, in the target frame T, the translation slowing within 3 cm of the target); observation Box(7) (``systems.handover_observation``:
 p_TO, rotation vector of R_TO in T, |p_TO|). Reward: paper eq. 2
 (``systems.handover_reward``: alpha 0.5, d in units of 10 cm and angles in units of
 0.5 rad by default; ``distance_scale=1, angle_scale=1`` is the paper's literal reading).
@@ -93,7 +93,8 @@ class HandoverEnv(gym.Env):
     only: the share of the way to the commanded pose the arm covers per step,
     ``envs.kinematic``), ``receiver_clearance`` (m or None: see the module docstring),
     ``translation_scale`` (m), ``rotation_scale``
-    (rad), ``scenario_name`` (a named station scenario, e.g. "hydroelastic"),
+    (rad), ``slowdown_radius`` (m: the translation slows within it, 0 turns it off;
+    ``systems.twist_command``), ``scenario_name`` (a named station scenario, e.g. "hydroelastic"),
     ``scenario_text`` (inline YAML over it), ``meshcat`` (dynamic only)."""
 
     metadata = {"render_modes": []}
@@ -106,7 +107,7 @@ class HandoverEnv(gym.Env):
                  scenario_name: str | None = None, scenario_text: str = "{}", meshcat=None,
                  distance_scale: float = DEFAULT_DISTANCE_SCALE, angle_scale: float = DEFAULT_ANGLE_SCALE,
                  near_start_fraction: float = 0.0, arm_response: float = DEFAULT_RESPONSE,
-                 receiver_clearance: float | None = None):
+                 receiver_clearance: float | None = None, slowdown_radius: float = TwistScales.slowdown_radius):
         super().__init__()
         if fidelity not in FIDELITIES:
             raise ValueError(f"unknown fidelity {fidelity!r}; expected one of {FIDELITIES}")
@@ -133,7 +134,7 @@ class HandoverEnv(gym.Env):
             raise ValueError(f"arm_response must be in (0, 1], got {arm_response}")
         self.arm_response = float(arm_response)
         self.receiver_clearance = None if receiver_clearance is None else float(receiver_clearance)
-        self.scales = TwistScales(translation_scale, rotation_scale)
+        self.scales = TwistScales(translation_scale, rotation_scale, slowdown_radius=slowdown_radius)
         self._scenario = LoadScenario(scenario_name=scenario_name, scenario_text=scenario_text)
         self._meshcat = meshcat
         self._backends: dict = {}

@@ -8,6 +8,15 @@ along T's x, y, z, ``a[3:]`` rotates the desired object about T's x, y, z axes
 (about the object's origin): p_TD += s_p a[:3], R_TD <- Rot(s_r a[3:]) R_TD.
 Anti-windup: the desired pose is kept within ``max_lead`` steps of the measured one
 (the arm may lag or stop at a joint limit), so the command never runs away.
+
+Slowing down near the hand: within ``slowdown_radius`` (default 3 cm) of the target the
+translation step shrinks in proportion to the object's distance d from the target, to
+``translation * max(d / slowdown_radius, slowest)`` (1 mm per step at the target by
+default), and the lead with it, as speed and separation monitoring slows a robot near a
+person (ISO/TS 15066). It also bounds the overshoot: without it a policy that comes in at
+full speed ran the object up to 9 mm past the target into the palm of the dynamic
+station, the desired pose running a full step ahead when the policy stopped.
+``slowdown_radius=0`` turns it off.
 """
 
 from __future__ import annotations
@@ -29,15 +38,27 @@ CONTROL_PERIOD = 0.1  # s
 @dataclass(frozen=True)
 class TwistScales:
     """Largest increment per control step: ``translation`` (m), ``rotation`` (rad);
-    ``max_lead``: how many steps the desired pose may run ahead of the measured one."""
+    ``max_lead``: how many steps the desired pose may run ahead of the measured one;
+    ``slowdown_radius`` (m, 0: off) and ``slowest`` (a fraction of ``translation``): the
+    slowdown near the target (module docstring)."""
 
     translation: float = 0.01
     rotation: float = 0.05
     max_lead: float = 2.0
+    slowdown_radius: float = 0.03
+    slowest: float = 0.1
 
     def __post_init__(self):
-        if self.translation <= 0 or self.rotation <= 0 or self.max_lead < 1:
-            raise ValueError(f"twist scales must be positive (max_lead >= 1), got {self}")
+        if (self.translation <= 0 or self.rotation <= 0 or self.max_lead < 1 or self.slowdown_radius < 0
+                or not 0 < self.slowest <= 1):
+            raise ValueError(f"twist scales must be positive (max_lead >= 1, slowdown_radius >= 0, "
+                             f"slowest in (0, 1]), got {self}")
+
+    def translation_step(self, distance: float) -> float:
+        """The largest translation increment (m) with the object ``distance`` (m) from the target."""
+        if self.slowdown_radius == 0:
+            return self.translation
+        return self.translation * min(1.0, max(distance / self.slowdown_radius, self.slowest))
 
 
 def _rotation(rotation_vector: np.ndarray) -> RotationMatrix:
@@ -49,16 +70,18 @@ def _rotation(rotation_vector: np.ndarray) -> RotationMatrix:
 
 def integrate_twist(X_WD: RigidTransform, action, X_WT: RigidTransform, X_WO: RigidTransform,
                     scales: TwistScales = TwistScales()) -> RigidTransform:
-    """The next desired object pose: ``X_WD`` moved by the clipped ``action`` (in T),
-    then pulled back to within ``max_lead`` increments of the measured ``X_WO``."""
+    """The next desired object pose: ``X_WD`` moved by the clipped ``action`` (in T; the
+    translation slowed near ``X_WT``), then pulled back to within ``max_lead`` increments
+    of the measured ``X_WO``."""
     a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
     if a.shape != (ACTION_SIZE,) or not np.all(np.isfinite(a)):
         raise ValueError(f"action must be 6 finite numbers, got {action!r}")
     R_WT = X_WT.rotation()
-    p_WD = X_WD.translation() + R_WT.multiply(scales.translation * a[:3])
+    translation = scales.translation_step(float(np.linalg.norm(X_WO.translation() - X_WT.translation())))
+    p_WD = X_WD.translation() + R_WT.multiply(translation * a[:3])
     R_WD = _rotation(R_WT.multiply(scales.rotation * a[3:])) @ X_WD.rotation()
 
-    lead_p, lead_r = scales.max_lead * scales.translation, scales.max_lead * scales.rotation
+    lead_p, lead_r = scales.max_lead * translation, scales.max_lead * scales.rotation
     offset = p_WD - X_WO.translation()
     if np.linalg.norm(offset) > lead_p:
         p_WD = X_WO.translation() + offset * (lead_p / np.linalg.norm(offset))
