@@ -8,7 +8,7 @@ evaluation's 0-99), the arm is set by differential IK (``KinematicHandover``) so
 object sits ``offset`` mm back from the estimated target along its approach direction
 (or along ``--direction``, in the target frame T), then the dynamic station (scenario ``hydroelastic``, as the evaluation) starts there,
 holds still 0.5 s and runs the closing check (``DynamicHandover.close_and_hold``: close,
-release, 1 s). Counts held objects and touches of the hand. Prints a table per
+release, 1 s). Counts held objects and placements touching the hand, per offset. Prints a table per
 topology; the last line is a one-line summary.
 """
 
@@ -61,7 +61,7 @@ def main() -> None:
     parser.add_argument("--direction", nargs=3, type=float, help="offset direction in T (default: the approach)")
     parser.add_argument("--seed", type=int, default=500)
     args = parser.parse_args()
-    print(f"{'topology':8s} " + " ".join(f"{f'{o:g} mm held':>11s}" for o in args.offsets) + "  touched")
+    print(f"{'topology':8s} " + " ".join(f"{f'{o:g} mm held (touched)':>22s}" for o in args.offsets))
     held_at = np.zeros(len(args.offsets))
     for topology in args.topologies:
         kinematic = HandoverEnv(fidelity="kinematic", topologies=(topology,), start_noise=0.0)
@@ -70,8 +70,8 @@ def main() -> None:
         seeds = [args.seed + 1000 * TOPOLOGIES.index(topology) + i for i in range(args.receivers)]
         outcomes = np.array([[held_from(kinematic, dynamic, s, o / 1000.0, args.direction) for s in seeds] for o in args.offsets])
         held_at += outcomes[:, :, 0].sum(axis=1)
-        print(f"{topology:8s} " + " ".join(f"{f'{int(h)}/{len(seeds)}':>11s}" for h in outcomes[:, :, 0].sum(axis=1))
-              + f"  {int(outcomes[:, :, 1].sum())}")
+        print(f"{topology:8s} " + " ".join(f"{f'{int(h)}/{len(seeds)} ({int(t)})':>22s}"
+                                           for h, t in outcomes.sum(axis=1)))
     total = len(args.topologies) * args.receivers
     print("summary: held " + ", ".join(f"{int(h)}/{total} at {o:g} mm" for h, o in zip(held_at, args.offsets))
           + " back from the target")

@@ -3,6 +3,7 @@
     python -m handover_drake.train [--preset default|paper] [--run-dir DIR] [--n-envs N]
                                    [--total-timesteps N] [--test]
     python -m handover_drake.train --resume RUN_DIR
+    python -m handover_drake.train --preset dynamic --init-from RUN_DIR [--run-dir DIR]
 
 Presets: ``handover_drake/hyperparams/ppo.yml`` (keyed by env id). ``--test`` shrinks
 everything (a few hundred steps, tiny rollouts) so that a run takes seconds.
@@ -14,12 +15,18 @@ resolved preset), ``command.txt`` (the command lines, one per start or resume),
 every ``checkpoint_freq`` steps) and ``tb/`` (TensorBoard). ``--resume RUN_DIR``
 continues from the newest checkpoint to the configured budget, so a run killed
 mid-way loses at most the last checkpoint interval.
+
+``--init-from RUN_DIR`` starts a new run from another run's policy (its best model and
+normalisation statistics; ``config.yml`` records the folder as ``init_from``) instead of
+the preset's behaviour cloning: the ``dynamic`` preset fine-tunes a kinematic run in the
+dynamic fidelity. The networks must match.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import pickle
 import re
 import shlex
 import sys
@@ -68,6 +75,7 @@ class TrainConfig:
     eval_freq: int = 50000
     n_eval_episodes: int = 12
     seed: int = 0
+    init_from: str = ""
 
     def __post_init__(self):
         if self.total_episodes:
@@ -230,18 +238,17 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
         model_path = checkpoint[0] if checkpoint else run_dir / "model.zip"
         check_model_file(model_path)
         model = PPO.load(str(model_path), env=env, device="auto", tensorboard_log=str(run_dir / "tb"))
+    elif config.init_from:
+        model = _policy_of_run(config, env, run_dir)
     else:
-        model = PPO(config.policy, env, learning_rate=config.learning_rate, n_steps=config.n_steps,
-                    batch_size=config.batch_size, n_epochs=config.n_epochs, gamma=config.gamma,
-                    gae_lambda=config.gae_lambda, clip_range=config.clip_range, ent_coef=config.ent_coef,
-                    policy_kwargs={"net_arch": list(config.net_arch), "log_std_init": config.log_std_init},
-                    tensorboard_log=str(run_dir / "tb"), seed=config.seed, device="auto", verbose=0)
+        model = _new_model(config, env, run_dir)
         if config.imitation:
             _clone_corridor_servo(config, model, env, run_dir, progress_bar)
 
     n = config.n_envs
     callbacks = CallbackList([
-        *([FreezeActor(config.imitation.get("freeze_actor_steps", 0))] if config.imitation else []),
+        *([FreezeActor(config.imitation.get("freeze_actor_steps", 0))] if config.imitation and not config.init_from
+          else []),
         CheckpointCallback(save_freq=max(config.checkpoint_freq // n, 1), save_path=str(run_dir / "checkpoints"),
                            name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=config.normalize),
         EvalCallback(eval_env, best_model_save_path=str(run_dir), log_path=str(run_dir / "eval"),
@@ -262,6 +269,41 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
         eval_env.close()
     print(f"trained {model.num_timesteps} steps in {time.perf_counter() - started:.1f} s -> {run_dir}")
     return run_dir / "model.zip"
+
+
+def _new_model(config: TrainConfig, env, run_dir: Path):
+    """A new PPO model with ``config``'s hyperparameters on ``env``, logging to ``run_dir/tb``."""
+    from stable_baselines3 import PPO
+
+    return PPO(config.policy, env, learning_rate=config.learning_rate, n_steps=config.n_steps,
+               batch_size=config.batch_size, n_epochs=config.n_epochs, gamma=config.gamma,
+               gae_lambda=config.gae_lambda, clip_range=config.clip_range, ent_coef=config.ent_coef,
+               policy_kwargs={"net_arch": list(config.net_arch), "log_std_init": config.log_std_init},
+               tensorboard_log=str(run_dir / "tb"), seed=config.seed, device="auto", verbose=0)
+
+
+def _policy_of_run(config: TrainConfig, env, run_dir: Path):
+    """A new PPO model (``config``'s hyperparameters) with the policy of the run
+    ``config.init_from`` (its best model, else its final one), and, with ``normalize``,
+    ``env`` given that run's normalisation statistics. ValueError naming a network that
+    does not match."""
+    source = Path(config.init_from)
+    read_run_config(source)
+    model_path = source / "best_model.zip" if (source / "best_model.zip").is_file() else source / "model.zip"
+    check_model_file(model_path)
+    model = _new_model(config, env, run_dir)
+    try:
+        model.set_parameters(str(model_path), exact_match=True, device="auto")
+    except (RuntimeError, ValueError) as error:
+        raise ValueError(f"cannot start from {model_path} (does net_arch {config.net_arch} match?): {error}") from None
+    if config.normalize:
+        stats = source / "vecnormalize.pkl"
+        if not stats.is_file():
+            raise FileNotFoundError(f"run folder {source} has no vecnormalize.pkl (normalisation statistics)")
+        with open(stats, "rb") as f:
+            statistics = pickle.load(f)
+        env.obs_rms, env.ret_rms = statistics.obs_rms, statistics.ret_rms
+    return model
 
 
 def _clone_corridor_servo(config: TrainConfig, model, env, run_dir: Path, progress: bool) -> None:
@@ -298,6 +340,8 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument("--env-id", default=ENV_ID)
     parser.add_argument("--run-dir", type=Path, help="run folder (default runs/<env>_<preset>_<time>)")
     parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue the run in RUN_DIR")
+    parser.add_argument("--init-from", type=Path, metavar="RUN_DIR",
+                        help="start from the policy of the run in RUN_DIR instead of behaviour cloning")
     parser.add_argument("--n-envs", type=int, help="override the preset's number of envs")
     parser.add_argument("--total-timesteps", type=int, help="override the preset's budget")
     parser.add_argument("--test", action="store_true", help="shrink everything to seconds")
@@ -308,6 +352,8 @@ def main(argv: list[str] | None = None) -> Path:
         run_dir = args.resume
     else:
         config = load_preset(args.preset, args.env_id)
+        if args.init_from is not None:
+            config = dataclasses.replace(config, init_from=str(args.init_from))
         if args.test:
             config = test_config(config)
         run_dir = args.run_dir or Path("runs") / f"{args.env_id}_{args.preset}_{time.strftime('%Y%m%d-%H%M%S')}"

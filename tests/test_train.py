@@ -1,7 +1,9 @@
 """python -m handover_drake.train: --test run folder, --resume, presets and clear errors."""
 
+import dataclasses
 import zipfile
 
+import numpy as np
 import pytest
 import yaml
 
@@ -39,6 +41,40 @@ def test_resume_continues_from_the_newest_checkpoint(test_run):
     assert PPO.load(test_run / "model.zip", device="cpu").num_timesteps == 384
     assert len((test_run / "command.txt").read_text().splitlines()) == 2
     assert read_run_config(test_run).total_timesteps == 384
+
+
+def test_init_from_starts_a_new_run_from_another_runs_policy(test_run, tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    from handover_drake.train import _policy_of_run, _vec_env, test_config
+
+    config = dataclasses.replace(test_config(load_preset("dynamic")), init_from=str(test_run))
+    env = _vec_env(config, 1)
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    env = VecNormalize(env)
+    try:
+        model = _policy_of_run(config, env, tmp_path)
+        source = PPO.load(test_run / "best_model.zip", device="cpu")
+        for name, value in source.policy.state_dict().items():
+            torch.testing.assert_close(model.policy.state_dict()[name], value)
+        statistics = VecNormalize.load(str(test_run / "vecnormalize.pkl"), env.venv)
+        np.testing.assert_array_equal(env.obs_rms.mean, statistics.obs_rms.mean)
+    finally:
+        env.close()
+    run_dir = tmp_path / "fine_tuned"
+    main(["--preset", "dynamic", "--init-from", str(test_run), "--test", "--run-dir", str(run_dir), "--no-progress"])
+    fine_tuned = read_run_config(run_dir)
+    assert fine_tuned.init_from == str(test_run) and fine_tuned.env_kwargs["fidelity"] == "dynamic"
+    assert (run_dir / "best_model.zip").is_file() and not (run_dir / "pretrained.zip").exists()
+    wide = dataclasses.replace(config, net_arch=[32, 32])
+    env = VecNormalize(_vec_env(wide, 1))
+    try:
+        with pytest.raises(ValueError, match="net_arch"):
+            _policy_of_run(wide, env, tmp_path)
+    finally:
+        env.close()
 
 
 def test_presets_paper_and_default():

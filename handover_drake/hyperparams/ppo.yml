@@ -53,3 +53,20 @@ HandoverDrake-v0:
     env_kwargs: {fidelity: kinematic, distance_scale: 1.0, angle_scale: 1.0}
     checkpoint_freq: 100000
     eval_freq: 100000
+  dynamic:
+    # Fine-tuning in the dynamic fidelity: `train --preset dynamic --init-from RUN` starts
+    # from RUN's policy (a kinematic run of the default preset; the networks must match)
+    # and trains on the station's contact dynamics (scenario hydroelastic, as the
+    # evaluation), where the arm tracks its command less precisely than the kinematic
+    # model. No curriculum starts (kinematic only); a small learning rate keeps what the
+    # kinematic run learned.
+    n_envs: 2  # the dynamic env is simulation-bound: one process per core
+    total_timesteps: 60000
+    learning_rate: 3.0e-5
+    n_steps: 512
+    imitation: {}
+    env_kwargs: {fidelity: dynamic, scenario_name: hydroelastic, terminate_on_contact: true, distance_scale: 0.02,
+                 receiver_clearance: 0.002}
+    checkpoint_freq: 10000
+    eval_freq: 20000
+    n_eval_episodes: 12
