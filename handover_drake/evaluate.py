@@ -59,8 +59,9 @@ def trial_seed(seed: int, topology: str, trial: int) -> int:
     return seed + 1000 * TOPOLOGIES.index(topology) + trial
 
 
-def run_trial(env: HandoverEnv, policy, seed: int) -> dict:
-    """One trial in the dynamic ``env`` (terminate_on_success); returns its record."""
+def run_trial(env: HandoverEnv, policy, seed: int, closing_gate: float = CLOSING_GATE) -> dict:
+    """One trial in the dynamic ``env`` (terminate_on_success), the hand closing at
+    ``closing_gate`` (m; module docstring); returns its record."""
     started = time.perf_counter()
     observation, info = env.reset(seed=seed)
     max_contacts, steps, done = 0, 0, False
@@ -74,7 +75,7 @@ def run_trial(env: HandoverEnv, policy, seed: int) -> dict:
         done = done or terminated
         if done:
             settle += 1
-            if settle > SETTLE_STEPS or info["distance"] <= CLOSING_GATE:
+            if settle > SETTLE_STEPS or info["distance"] <= closing_gate:
                 break
     record = {"topology": info["topology"], "seed": seed, "policy": policy.name, "steps": steps,
               "distance": info["distance"], "orientation_error": [float(v) for v in info["orientation_error"]],
@@ -172,14 +173,15 @@ def plot_sweep(records: list[dict], path: Path) -> Path:
     return path
 
 
-def record_trial(meshcat, policy, topology: str, seed: int, env_kwargs: dict, path: Path) -> dict:
+def record_trial(meshcat, policy, topology: str, seed: int, env_kwargs: dict, path: Path,
+                 closing_gate: float = CLOSING_GATE) -> dict:
     """Runs one trial recorded in ``meshcat`` and writes its static HTML to ``path``."""
     meshcat.Delete()
     meshcat.DeleteRecording()
     env = HandoverEnv(fidelity="dynamic", topologies=(topology,), terminate_on_success=True,
                       meshcat=meshcat, **env_kwargs)
     meshcat.StartRecording(set_visualizations_while_recording=False)
-    record = run_trial(env, policy, seed)
+    record = run_trial(env, policy, seed, closing_gate)
     meshcat.StopRecording()
     meshcat.PublishRecording()
     write_text_atomic(path, meshcat.StaticHtml())
@@ -191,17 +193,18 @@ def _policies(run_dir: Path, which: str) -> list:
 
 
 def _run_trials(run_dir: Path, which: str, policy_index: int, topology: str, indices: list[int], seed: int,
-                env_kwargs: dict, fidelity: str = "dynamic") -> list[dict]:
+                env_kwargs: dict, fidelity: str = "dynamic", closing_gate: float = CLOSING_GATE) -> list[dict]:
     """The trials ``indices`` of one topology and one policy (a job, run in a worker process
     when ``workers`` > 1): each in the dynamic fidelity, from its seed."""
     policy = _policies(run_dir, which)[policy_index]
     env = HandoverEnv(fidelity=fidelity, topologies=(topology,), terminate_on_success=True, **env_kwargs)
-    return [run_trial(env, policy, trial_seed(seed, topology, i)) for i in indices]
+    return [run_trial(env, policy, trial_seed(seed, topology, i), closing_gate) for i in indices]
 
 
 def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str = "best", seed: int = 0,
              recordings: bool = True, out_dir: Path | None = None, progress: bool = True,
-             workers: int = 1, fidelity: str = "dynamic", scenario: str = DEFAULT_SCENARIO) -> dict:
+             workers: int = 1, fidelity: str = "dynamic", scenario: str = DEFAULT_SCENARIO,
+             closing_gate: float = CLOSING_GATE) -> dict:
     """Evaluates the run's policy and the scripted baseline; returns the results dict.
     ``workers`` processes share the trials (one job per topology and policy); the
     recorded trial (the policy's first of each topology) runs in this process."""
@@ -215,6 +218,8 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
     recordings = recordings and fidelity == "dynamic"
     if trials < 1 or workers < 1:
         raise ValueError(f"--trials and --workers must be >= 1, got {trials} and {workers}")
+    if closing_gate <= 0:
+        raise ValueError(f"--closing-gate must be > 0, got {closing_gate}")
     run_dir = Path(run_dir)
     config = read_run_config(run_dir)
     policies = _policies(run_dir, which)
@@ -234,7 +239,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
                 recorded[topology] = None
             if trials > first:
                 jobs.append((run_dir, which, index, topology, list(range(first, trials)), seed, env_kwargs,
-                             fidelity))
+                             fidelity, closing_gate))
     job_records = []
     with tqdm(total=len(topologies) * trials * len(policies), disable=not progress, desc="trials") as bar:
         if recordings:
@@ -243,7 +248,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
             meshcat = Meshcat()
             for topology in recorded:
                 recorded[topology] = record_trial(meshcat, policies[0], topology, trial_seed(seed, topology, 0),
-                                                  env_kwargs, out_dir / f"recording_{topology}.html")
+                                                  env_kwargs, out_dir / f"recording_{topology}.html", closing_gate)
                 bar.update()
         if workers == 1:
             for job in jobs:
@@ -260,7 +265,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
     records += [r for chunk in job_records for r in chunk]
     summary = summarize(records)
     results = {"run_dir": str(run_dir), "model": which, "fidelity": fidelity, "trials_per_topology": trials,
-               "seed": seed, "scenario": scenario if fidelity == "dynamic" else None,
+               "seed": seed, "scenario": scenario if fidelity == "dynamic" else None, "closing_gate": closing_gate,
                "topologies": list(topologies), "summary": summary, "sweep": sweep(records), "trials": records}
     write_text_atomic(out_dir / "results.json", json.dumps(results, indent=1))
     plot_sweep(records, out_dir / "success_vs_threshold.png")
@@ -284,10 +289,12 @@ def main(argv: list[str] | None = None) -> dict:
                         help="kinematic: the training env, no closing check (default dynamic)")
     parser.add_argument("--scenario", default=DEFAULT_SCENARIO,
                         help=f"named station scenario of the dynamic trials (default {DEFAULT_SCENARIO})")
+    parser.add_argument("--closing-gate", type=float, default=1000 * CLOSING_GATE,
+                        help=f"mm: the hand closes once the object is this close (default {1000 * CLOSING_GATE:g})")
     args = parser.parse_args(argv)
     return evaluate(args.run_dir, args.trials, args.topologies, args.model, args.seed,
                     not args.no_recording, args.out, not args.no_progress, args.workers, args.fidelity,
-                    args.scenario)
+                    args.scenario, args.closing_gate / 1000)
 
 
 if __name__ == "__main__":

@@ -41,11 +41,15 @@ FINGER_RADIUS = 0.0095  # m: a finger's half thickness (SVH proximal links, an a
 STEP = 0.001  # m
 DEFAULT_MARGIN = 0.0  # m
 DEFAULT_MAX_SHIFT = 0.03  # m
-# Where the closing hand holds the object better than at eq. 1's point (m, in T). rc: the
-# disk 6 mm toward the wrist along its axis and 3 mm along -y; the closing check
-# (benchmarks/closing_tolerance.py, 12 receivers outside the evaluation's seeds) held 9 of
-# 12 at eq. 1's point and 12 of 12 at 4 and at 8 mm along (0, -0.5, -0.85).
-HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.0051)}
+# Where the closing hand holds the object better than at eq. 1's point (m, in T), by the
+# closing check (benchmarks/closing_tolerance.py) on receivers outside the evaluation's
+# seeds. rc: the disk 6 mm toward the wrist along its axis and 3 mm along -y (12
+# receivers: held 9 at eq. 1's point, 12 at 4 and at 8 mm along (0, -0.5, -0.85)). wt: the
+# card 2 mm deeper between the thumb and the index, along (1, 1, 0) (24 receivers: held 22
+# at eq. 1's point, 24 at 2 and at 4 mm along x, y, (1, 1, 0) or (1, 1, 1), one touching
+# at every offset).
+HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.0051),
+                                                         "wt": (0.0014142, 0.0014142, 0.0)}
 _POINTS_PER_BONE = 8
 _THUMB_TIP = FINGERTIPS["thumb"]
 
