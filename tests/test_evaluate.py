@@ -64,6 +64,8 @@ def test_missing_or_corrupt_run_gives_clear_errors(tiny_run, tmp_path):
         load_trained_policy(broken, "final")
     with pytest.raises(ValueError, match="trials"):
         evaluate_main([str(tiny_run), "--trials", "0"])
+    with pytest.raises(ValueError, match="closing-gate"):
+        evaluate_main([str(tiny_run), "--closing-gate", "0"])
 
 
 class _CorridorTo:
@@ -87,3 +89,5 @@ def test_a_trial_closes_at_the_gate_or_after_the_settle_steps():
     stand_off = run_trial(env, _CorridorTo(0.008), seed=3)
     assert stand_off["status"] == "SUCCESS" and stand_off["distance"] > CLOSING_GATE
     assert stand_off["steps"] > closer["steps"]
+    wide_gate = run_trial(env, _CorridorTo(0.008), seed=3, closing_gate=0.010)
+    assert wide_gate["distance"] <= 0.010 and wide_gate["steps"] < stand_off["steps"]
