@@ -57,20 +57,21 @@ def test_a_target_in_the_fingers_slides_back_along_the_approach_until_clear():
 
 
 def test_the_envs_target_is_eq1_backed_out_of_the_fingers():
-    env = HandoverEnv(fidelity="kinematic", topologies=("rp",))
+    assert "wh" not in HOLD_OFFSETS_T
+    env = HandoverEnv(fidelity="kinematic", topologies=("wh",))
     moved = 0
     for seed in range(30):
         env.reset(seed=seed)
         backend = env.backend
         keypoints = backend.station.GetOutputPort("schunk.keypoints").Eval(backend.station_context).reshape(21, 3)
-        X_WT_eq1 = estimate_object_pose(keypoints, "rp")
-        if keypoint_clearance(X_WT_eq1, keypoints, "pen") < 0.0:
+        X_WT_eq1 = estimate_object_pose(keypoints, "wh")
+        if keypoint_clearance(X_WT_eq1, keypoints, "large_cylinder") < 0.0:
             moved += 1
             assert not backend.X_WT.IsNearlyEqualTo(X_WT_eq1, 1e-9)
             assert backend.object_clearance(backend.X_WT) > backend.object_clearance(X_WT_eq1)
         else:
             assert backend.X_WT.IsExactlyEqualTo(X_WT_eq1)
-    assert moved > 0  # rp: 11 % of the evaluation's receivers (benchmarks/target_clearance.py)
+    assert moved > 0  # wh: 23 % of the evaluation's receivers (benchmarks/target_clearance.py)
 
 
 def test_the_rc_target_moves_by_its_hold_offset_before_the_clearance():
