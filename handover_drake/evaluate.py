@@ -2,13 +2,14 @@
 
     python -m handover_drake.evaluate RUN_DIR [--trials 100] [--topologies wc wh ...]
                                       [--model best|final] [--seed 0] [--no-recording]
+                                      [--workers 2] [--closing-gate 3]
 
 For each topology, ``--trials`` seeded trials (trial i of topology t uses seed
 ``seed + 1000 * index(t) + i``: the same receivers, postures and starts for every
 policy) in the dynamic fidelity. A trial: the policy acts until the object is within
 the default tolerances (15 mm, 0.1 rad per axis) or the step limit, then keeps acting
 until the object is within ``CLOSING_GATE`` of the target (the last stage of the authors'
-placement, DESIGN.md §5), at most ``SETTLE_STEPS`` steps: the receiver closes on the
+placement, DESIGN.md §5; ``--closing-gate`` in mm), at most ``SETTLE_STEPS`` steps: the receiver closes on the
 pose it is given, and a pinch does not hold an object a few millimetres short (the held
 rate of a card placed 0 / 4 / 8 mm back along its approach: 12 / 3 / 0 of 12). Then, unless
 the robot or the object has touched the human hand, the hand closes, the grasp weld
