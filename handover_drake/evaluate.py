@@ -9,8 +9,8 @@ For each topology, ``--trials`` seeded trials (trial i of topology t uses seed
 policy) in the dynamic fidelity. A trial: the policy acts until the object is within
 the default tolerances (15 mm, 0.1 rad per axis) or the step limit, then keeps acting
 until the object is within ``CLOSING_GATE`` of the target (the last stage of the authors'
-placement, DESIGN.md §5; ``--closing-gate`` in mm), at most ``SETTLE_STEPS`` steps: the receiver closes on the
-pose it is given, and a pinch does not hold an object a few millimetres short (the held
+placement, DESIGN.md §5; ``--closing-gate`` in mm), at most ``SETTLE_STEPS`` steps: the
+receiver closes on the pose it is given, and a pinch does not hold an object a few millimetres short (the held
 rate of a card placed 0 / 4 / 8 mm back along its approach: 12 / 3 / 0 of 12). Then, unless
 the robot or the object has touched the human hand, the hand closes, the grasp weld
 releases and the object must stay in the hand for 1 s

@@ -9,8 +9,9 @@ reset through the context; (2) the kinematic fidelity runs no Simulator at all;
 ``terminated``, while we need ``info`` filled and timeouts ``truncated``.
 
 Spaces: action Box(-1, 1, (6,)) (``systems.twist_command``: 1 cm and 0.05 rad per
-0.1 s step, in the target frame T, the translation slowing within 3 cm of the target); observation Box(7) (``systems.handover_observation``:
-p_TO, rotation vector of R_TO in T, |p_TO|). Reward: paper eq. 2
+0.1 s step, in the target frame T, the translation slowing within 3 cm of the target);
+observation Box(7) (``systems.handover_observation``: p_TO, rotation vector of R_TO in
+T, |p_TO|). Reward: paper eq. 2
 (``systems.handover_reward``: alpha 0.5, d in units of 10 cm and angles in units of
 0.5 rad by default; ``distance_scale=1, angle_scale=1`` is the paper's literal reading).
 
