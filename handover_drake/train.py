@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import pickle
 import re
 import shlex
 import sys
@@ -284,25 +283,22 @@ def _new_model(config: TrainConfig, env, run_dir: Path):
 
 def _policy_of_run(config: TrainConfig, env, run_dir: Path):
     """A new PPO model (``config``'s hyperparameters) with the policy of the run
-    ``config.init_from`` (its best model, else its final one), and, with ``normalize``,
-    ``env`` given that run's normalisation statistics. ValueError naming a network that
-    does not match."""
-    source = Path(config.init_from)
-    read_run_config(source)
-    model_path = source / "best_model.zip" if (source / "best_model.zip").is_file() else source / "model.zip"
-    check_model_file(model_path)
+    ``config.init_from`` (``load_trained_policy``: its best model, else its final one),
+    and, with ``normalize``, ``env`` given that run's normalisation statistics. ValueError
+    naming a network that does not match."""
+    from handover_drake.systems.ppo_policy_controller import load_trained_policy
+
+    source = load_trained_policy(config.init_from, "best")
     model = _new_model(config, env, run_dir)
     try:
-        model.set_parameters(str(model_path), exact_match=True, device="auto")
+        model.set_parameters(source.model.get_parameters(), exact_match=True, device="auto")
     except (RuntimeError, ValueError) as error:
-        raise ValueError(f"cannot start from {model_path} (does net_arch {config.net_arch} match?): {error}") from None
+        raise ValueError(f"cannot start from {source.name} of {config.init_from} (does net_arch "
+                         f"{config.net_arch} match?): {error}") from None
     if config.normalize:
-        stats = source / "vecnormalize.pkl"
-        if not stats.is_file():
-            raise FileNotFoundError(f"run folder {source} has no vecnormalize.pkl (normalisation statistics)")
-        with open(stats, "rb") as f:
-            statistics = pickle.load(f)
-        env.obs_rms, env.ret_rms = statistics.obs_rms, statistics.ret_rms
+        if source.obs_normalizer is None:
+            raise ValueError(f"run folder {config.init_from} has no normalisation statistics (normalize: false)")
+        env.obs_rms, env.ret_rms = source.obs_normalizer.obs_rms, source.obs_normalizer.ret_rms
     return model
 
 

@@ -46,14 +46,12 @@ def test_resume_continues_from_the_newest_checkpoint(test_run):
 def test_init_from_starts_a_new_run_from_another_runs_policy(test_run, tmp_path):
     import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
 
     from handover_drake.train import _policy_of_run, _vec_env, test_config
 
     config = dataclasses.replace(test_config(load_preset("dynamic")), init_from=str(test_run))
-    env = _vec_env(config, 1)
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    env = VecNormalize(env)
+    env = VecNormalize(_vec_env(config, 1))
     try:
         model = _policy_of_run(config, env, tmp_path)
         source = PPO.load(test_run / "best_model.zip", device="cpu")

@@ -50,6 +50,7 @@ def sample_episode(rng: np.random.Generator, topologies, start_noise: float = DE
     start = np.asarray(presenting_joints(object_name), dtype=float) + rng.uniform(-start_noise, start_noise, 7)
     X_TO_start = None
     if rng.random() < near_start_fraction:
-        p_TO = rng.uniform(*NEAR_START_BACK) * approach_direction(object_name) + rng.uniform(-NEAR_START_SIDE, NEAR_START_SIDE, 3)
+        p_TO = (rng.uniform(*NEAR_START_BACK) * approach_direction(object_name)
+                + rng.uniform(-NEAR_START_SIDE, NEAR_START_SIDE, 3))
         X_TO_start = RigidTransform(RollPitchYaw(rng.uniform(-NEAR_START_ROTATION, NEAR_START_ROTATION, 3)), p_TO)
     return EpisodeSpec(topology, waiting, closed, start, X_TO_start)
