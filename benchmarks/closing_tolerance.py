@@ -2,6 +2,7 @@
 
     python benchmarks/closing_tolerance.py [--topologies wt rp ...] [--receivers 12]
                                            [--offsets 0 4 8 12] [--direction X Y Z] [--seed 500]
+                                           [--lateral-reach 0 8] [--palm-depth 0 44.5]
 
 For each topology and receiver (seeds ``seed + 1000 * index + i``, outside the
 evaluation's 0-99), the arm is set by differential IK (``KinematicHandover``) so that the
@@ -10,6 +11,13 @@ object sits ``offset`` mm back from the estimated target along its approach dire
 holds still 0.5 s and runs the closing check (``DynamicHandover.close_and_hold``: close,
 release, 1 s). Counts held objects and placements touching the hand, per offset. Prints a table per
 topology; the last line is a one-line summary.
+
+With ``--lateral-reach`` or ``--palm-depth`` (mm, several values each) it compares ways
+of moving a blocked target out of the hand (``target_refinement.clear_of_fingers``;
+reach 0: back along the approach only; palm depth 0: no palm in the hand model; the
+other takes its default): only the receivers whose targets differ between the variants
+are placed, at each variant's target and ``--offsets`` back along the approach from it,
+one row per variant.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ import numpy as np  # noqa: E402
 from pydrake.math import RigidTransform  # noqa: E402
 
 from handover_drake.envs.handover_env import HandoverEnv  # noqa: E402
+from handover_drake.grasp.target_refinement import LATERAL_REACH, PALM_DEPTH, refined_object_pose  # noqa: E402
 from handover_drake.grasp.topologies import TOPOLOGIES, get_topology  # noqa: E402
 from handover_drake.object_holds import approach_direction  # noqa: E402
 
@@ -31,18 +40,11 @@ PLACING_IK_ITERATIONS = 300
 STILL_STEPS = 5  # 0.5 s
 
 
-def held_from(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, offset: float,
-              direction_T=None) -> tuple[bool, bool]:
-    """(held, touched) of the receiver of ``seed`` closing on the object ``offset`` (m)
-    from the target along ``direction_T`` (default: back along the approach)."""
-    kinematic.reset(seed=seed)
+def place_and_close(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, X_WO: RigidTransform) -> tuple[bool, bool]:
+    """(held, touched) of the receiver of ``seed`` (``kinematic`` just reset to it) closing
+    on the object placed at X_WO by differential IK."""
     backend = kinematic.backend
-    topology = backend.station.scenario.topology
-    if direction_T is None:
-        u = approach_direction(get_topology(topology).object_name)
-    else:
-        u = np.asarray(direction_T, dtype=float) / np.linalg.norm(direction_T)
-    backend.move_arm_toward(backend.X_WT @ RigidTransform(offset * u), PLACING_IK_ITERATIONS)
+    backend.move_arm_toward(X_WO, PLACING_IK_ITERATIONS)
     dynamic.reset(seed=seed)
     dynamic.backend.reset(dataclasses.replace(dynamic.episode, sawyer_start=backend.arm_positions), "keypoints")
     touched = False
@@ -53,6 +55,42 @@ def held_from(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, offset: f
     return bool(held), touched
 
 
+def held_from(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, offset: float,
+              direction_T=None) -> tuple[bool, bool]:
+    """(held, touched) of the receiver of ``seed`` closing on the object ``offset`` (m)
+    from the target along ``direction_T`` (default: back along the approach)."""
+    kinematic.reset(seed=seed)
+    backend = kinematic.backend
+    return place_and_close(kinematic, dynamic, seed, backend.X_WT @ RigidTransform(offset * _direction(backend, direction_T)))
+
+
+def _direction(backend, direction_T) -> np.ndarray:
+    if direction_T is None:
+        return approach_direction(get_topology(backend.station.scenario.topology).object_name)
+    return np.asarray(direction_T, dtype=float) / np.linalg.norm(direction_T)
+
+
+def held_by_refinement(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, offsets,
+                       variants) -> np.ndarray | None:
+    """(held, touched) per refinement variant ((lateral_reach, palm_depth) in m,
+    ``target_refinement.refined_object_pose``) and offset (back along the approach, m) of
+    the receiver of ``seed``; None where every variant gives the same target."""
+    kinematic.reset(seed=seed)
+    backend = kinematic.backend
+    topology = backend.station.scenario.topology
+    keypoints = backend.station.GetOutputPort("schunk.keypoints").Eval(backend.station_context).reshape(21, 3)
+    targets = [refined_object_pose(keypoints, topology, reach, depth) for reach, depth in variants]
+    if all(X.IsExactlyEqualTo(targets[0]) for X in targets[1:]):
+        return None
+    u = _direction(backend, None)
+    outcomes = np.zeros((len(variants), len(offsets), 2), dtype=int)
+    for i, X_WT in enumerate(targets):
+        for j, offset in enumerate(offsets):
+            kinematic.reset(seed=seed)
+            outcomes[i, j] = place_and_close(kinematic, dynamic, seed, X_WT @ RigidTransform(offset * u))
+    return outcomes
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--topologies", nargs="+", default=list(TOPOLOGIES), choices=TOPOLOGIES)
@@ -60,21 +98,43 @@ def main() -> None:
     parser.add_argument("--offsets", nargs="+", type=float, default=[0.0, 4.0, 8.0, 12.0], help="mm")
     parser.add_argument("--direction", nargs=3, type=float, help="offset direction in T (default: the approach)")
     parser.add_argument("--seed", type=int, default=500)
+    parser.add_argument("--lateral-reach", nargs="+", type=float, help="mm: compare refinements (module docstring)")
+    parser.add_argument("--palm-depth", nargs="+", type=float, help="mm: compare refinements (module docstring)")
     args = parser.parse_args()
-    print(f"{'topology':8s} " + " ".join(f"{f'{o:g} mm held (touched)':>22s}" for o in args.offsets))
-    held_at = np.zeros(len(args.offsets))
+    offsets = [o / 1000.0 for o in args.offsets]
+    compare = bool(args.lateral_reach or args.palm_depth)
+    variants = [(reach / 1000.0, depth / 1000.0) for reach in (args.lateral_reach or [1000 * LATERAL_REACH])
+                for depth in (args.palm_depth or [1000 * PALM_DEPTH])]
+    labels = [f"{1000 * r:g}/{1000 * d:g}" for r, d in variants]
+    print(f"{'topology':8s} {'reach/palm mm' if compare else '':>13s} "
+          + " ".join(f"{f'{o:g} mm held (touched)':>22s}" for o in args.offsets))
+    held_at, placed = np.zeros((len(variants) if compare else 1, len(offsets))), 0
     for topology in args.topologies:
         kinematic = HandoverEnv(fidelity="kinematic", topologies=(topology,), start_noise=0.0)
         dynamic = HandoverEnv(fidelity="dynamic", topologies=(topology,), start_noise=0.0,
                               scenario_name="hydroelastic")
         seeds = [args.seed + 1000 * TOPOLOGIES.index(topology) + i for i in range(args.receivers)]
-        outcomes = np.array([[held_from(kinematic, dynamic, s, o / 1000.0, args.direction) for s in seeds] for o in args.offsets])
-        held_at += outcomes[:, :, 0].sum(axis=1)
-        print(f"{topology:8s} " + " ".join(f"{f'{int(h)}/{len(seeds)} ({int(t)})':>22s}"
-                                           for h, t in outcomes.sum(axis=1)))
-    total = len(args.topologies) * args.receivers
-    print("summary: held " + ", ".join(f"{int(h)}/{total} at {o:g} mm" for h, o in zip(held_at, args.offsets))
-          + " back from the target")
+        if compare:
+            found = (held_by_refinement(kinematic, dynamic, s, offsets, variants) for s in seeds)
+            outcomes = np.array([o for o in found if o is not None]).reshape(-1, len(variants), len(offsets), 2)
+            rows = [(label, outcomes[:, i]) for i, label in enumerate(labels)]
+        else:
+            outcomes = np.array([[held_from(kinematic, dynamic, s, o, args.direction) for s in seeds] for o in offsets])
+            rows = [("", outcomes.transpose(1, 0, 2))]
+        n = rows[0][1].shape[0]
+        placed += n
+        for i, (label, per_receiver) in enumerate(rows):
+            held_at[i] += per_receiver[..., 0].sum(axis=0)
+            print(f"{topology:8s} {label:>13s} " + " ".join(f"{f'{int(h)}/{n} ({int(t)})':>22s}"
+                                                         for h, t in per_receiver.sum(axis=0)))
+    if compare:
+        print(f"summary: {placed} receivers whose refined target depends on the variant; held at "
+              + "; ".join(f"reach/palm {label} mm: " + ", ".join(f"{int(h)}/{placed} at {o:g} mm"
+                                                               for h, o in zip(row, args.offsets))
+                          for label, row in zip(labels, held_at)))
+    else:
+        print("summary: held " + ", ".join(f"{int(h)}/{placed} at {o:g} mm" for h, o in zip(held_at[0], args.offsets))
+              + " back from the target")
 
 
 if __name__ == "__main__":

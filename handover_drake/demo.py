@@ -55,7 +55,7 @@ def record_html(meshcat: Meshcat) -> str:
 
 def receiver_target(station, code: str):
     """The hand-chosen target: paper eq. 1 on the receiver's keypoints with the known topology,
-    backed out of the fingers (``grasp.target_refinement``)
+    moved out of the hand (``grasp.target_refinement``)
     (the station's classifier path is shown by its target marker but not trusted here)."""
     context = station.CreateDefaultContext()
     keypoints = station.GetOutputPort("schunk.keypoints").Eval(context).reshape(21, 3)

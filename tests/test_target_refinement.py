@@ -9,6 +9,7 @@ from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.target_refinement import (
     FINGER_RADIUS,
     HOLD_OFFSETS_T,
+    PALM_DEPTH,
     STEP,
     clear_of_fingers,
     keypoint_clearance,
@@ -48,12 +49,44 @@ def test_a_target_in_the_fingers_slides_back_along_the_approach_until_clear():
     keypoints[KEYPOINT_INDEX["index_dip"]] = [-0.025, 0.03, 0.0]
     X_WT = RigidTransform()
     assert keypoint_clearance(X_WT, keypoints, "ball") == pytest.approx(0.025 - 0.035 - FINGER_RADIUS, abs=0.002)
-    X_refined = clear_of_fingers(X_WT, keypoints, "wc")  # the ball comes in along +x of T
+    X_refined = clear_of_fingers(X_WT, keypoints, "wc", lateral_reach=0.0)  # the ball comes in along +x of T
     shift = X_refined.translation()
     np.testing.assert_allclose(shift[1:], 0.0, atol=1e-12)
     assert shift[0] == pytest.approx(0.035 + FINGER_RADIUS - 0.025, abs=0.002)
     assert keypoint_clearance(X_refined, keypoints, "ball") >= 0.0
     assert keypoint_clearance(RigidTransform(shift - [STEP, 0.0, 0.0]), keypoints, "ball") < 0.0
+    X_any_way = clear_of_fingers(X_WT, keypoints, "wc")  # sideways too: never a longer move
+    assert keypoint_clearance(X_any_way, keypoints, "ball") >= 0.0
+    assert np.linalg.norm(X_any_way.translation()) <= np.linalg.norm(shift)
+
+
+def test_a_target_blocked_from_the_side_moves_sideways_by_the_least_that_clears():
+    keypoints = _hand_far_away()
+    # The index finger lies along the approach (x), from x = -70 to +60 mm, 40 mm to the
+    # ball's -y side: backing out along x does not clear it within max_shift, 6 mm along +y (the grid) does.
+    for name, x in (("index_mcp", -0.07), ("index_pip", -0.03), ("index_dip", 0.02), ("index_tip", 0.06)):
+        keypoints[KEYPOINT_INDEX[name]] = [x, -0.04, 0.0]
+    X_WT = RigidTransform()
+    assert keypoint_clearance(X_WT, keypoints, "ball") < 0.0
+    assert keypoint_clearance(clear_of_fingers(X_WT, keypoints, "wc", lateral_reach=0.0), keypoints, "ball") < 0.0
+    X_refined = clear_of_fingers(X_WT, keypoints, "wc")
+    np.testing.assert_allclose(X_refined.translation(), [0.0, 0.006, 0.0], atol=1e-12)
+    assert keypoint_clearance(X_refined, keypoints, "ball") >= 0.0
+    np.testing.assert_array_equal(X_refined.rotation().matrix(), X_WT.rotation().matrix())
+
+
+def test_the_palm_lies_palm_depth_in_front_of_the_wrist_and_knuckles():
+    rng = np.random.default_rng(1)
+    keypoints = np.array([-0.2, 0.0, 0.0]) + 0.02 * rng.random((21, 3))  # fingers behind the palm
+    # The palm in the plane x = -60 mm, its normal along +x (a right hand's palm faces the ball).
+    for name, p in (("wrist", [-0.06, 0.0, -0.05]), ("index_mcp", [-0.06, 0.04, 0.04]), ("middle_mcp", [-0.06, 0.013, 0.04]),
+                    ("ring_mcp", [-0.06, -0.013, 0.04]), ("little_mcp", [-0.06, -0.04, 0.04])):
+        keypoints[KEYPOINT_INDEX[name]] = p
+    depth_of_ball = 0.035 + PALM_DEPTH - 0.06  # the ball's radius is 35 mm
+    assert keypoint_clearance(RigidTransform(), keypoints, "ball") == pytest.approx(-depth_of_ball, abs=0.0005)
+    X_refined = clear_of_fingers(RigidTransform(), keypoints, "wc")  # out of the palm along +x
+    np.testing.assert_allclose(X_refined.translation(), [depth_of_ball, 0.0, 0.0], atol=0.0015)
+    assert keypoint_clearance(X_refined, keypoints, "ball") >= 0.0
 
 
 def test_the_envs_target_is_eq1_backed_out_of_the_fingers():

@@ -22,12 +22,12 @@ MultibodyPlant with contact dynamics, for evaluation).
 Reset draws from the env's seed a topology (from ``topologies``), a posture variant
 of the receiver (a person's habit plus noise), its object (the station of the
 topology) and the Sawyer's start joints; the target is estimated from the receiver's
-keypoints (``envs.receiver_target``: eq. 1, backed out of the keypoints' fingers). A
+keypoints (``envs.receiver_target``: eq. 1, moved out of the keypoints' hand). A
 start touching the human hand is redrawn. With ``receiver_clearance`` (m) set, so is a
 receiver with no room for the object: one whose estimated target, the object placed
 exactly there, leaves no more than that between the object and the hand
 (``contacts.object_clearance``, the hand's true geometry; ``benchmarks/target_clearance.py``
-counts 3.5 % of the evaluation's receivers touching at 0 m). A training option: the
+counts 2.2 % of the evaluation's receivers touching at 0 m). A training option: the
 default None keeps every draw, and the evaluation always does.
 
 ``info``: ``distance`` (m), ``orientation_error`` (h, l, k rad), ``contact_count``

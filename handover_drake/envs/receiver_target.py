@@ -15,7 +15,7 @@ def receiver_target(station, station_context, topology: str, source: str) -> Rig
     ``source`` "station": the station's own chain (keypoints -> topology classifier ->
     object pose estimator, ``target.X_WT`` output; needs a scenario with
     ``target_from_keypoints: true``). "keypoints": the same estimate
-    (``grasp.target_refinement.refined_object_pose``: eq. 1, backed out of the fingers)
+    (``grasp.target_refinement.refined_object_pose``: eq. 1, moved out of the hand)
     on the same keypoints with the episode's true ``topology`` (a perfect classifier:
     trains the controller without the classifier's errors). Never the object's
     ground-truth pose.

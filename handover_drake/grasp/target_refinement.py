@@ -1,4 +1,4 @@
-"""Backing the estimated target out of the receiver's fingers (a refinement of paper eq. 1).
+"""Moving the estimated target out of the receiver's fingers (a refinement of paper eq. 1).
 
 Eq. 1 puts the object's centre midway between the thumb tip and the contact finger. A
 receiver whose hand is flexed more than its object needs leaves no room there: the
@@ -8,13 +8,21 @@ controller hands it over without touching the hand. The refinement sees the hand
 keypoints give it, nothing else: capsules of radius ``FINGER_RADIUS`` around every bone
 (``hand.keypoints.BONES``: wrist to each finger base, then along each finger; the
 thumb's last bone ends ``FINGER_RADIUS`` short of its tip keypoint, which the SVH's
-keypoint map puts on the thumb's surface, the other fingers' tips on their axes). The
-object's shape is read from its own SDF with Drake's parser
+keypoint map puts on the thumb's surface, the other fingers' tips on their axes), and
+the palm, ``PALM_DEPTH`` in front of the plane of the wrist and the knuckles (the SVH's
+thick palm touched the wide cylinder in 10 % of the evaluation's wh targets before it was
+modelled; 2 % after). The object's shape is read from its own SDF with Drake's parser
 (sphere, cylinder or box). If some capsule comes nearer than ``margin`` to the object
-at the target, the target slides back along the object's approach direction
-(``object_holds.approach_direction``), in steps of ``STEP``, to the first pose that
-clears every capsule by ``margin``; at most ``max_shift``, and if none clears, the pose
-of largest clearance within it. A target with room is left as it is.
+at the target, the target moves by the smallest shift that clears every capsule by
+``margin``: back along the object's approach direction (``object_holds.approach_direction``)
+by at most ``max_shift`` and across it by at most ``lateral_reach`` on each of the two
+axes normal to it, on grids of ``STEP`` along and ``LATERAL_STEP`` across it; if none
+clears, the shift of largest clearance. A target with room is left as it is. Sliding
+back alone sent the blocked wh targets 9 to 21 mm out of the hand (a fingertip curled into
+the cylinder; 4 to 7 mm sideways clears it), where the closing hand dropped the object:
+on the validation receivers whose targets the reach changes, held 13 of 32 with sliding
+back alone, 25 of 32 with the sideways moves (``benchmarks/closing_tolerance.py
+--receivers 100 --offsets 0 3 --lateral-reach 0 8``).
 
 ``refined_object_pose`` first moves the eq. 1 pose by the topology's ``HOLD_OFFSETS_T``
 (where the closing hand holds the object better, measured by the closing check on
@@ -33,14 +41,26 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.topologies import get_topology
-from handover_drake.hand.keypoints import BONES, FINGERTIPS
+from handover_drake.grasp.preprocessing import palm_normal
+from handover_drake.hand.keypoints import BONES, FINGERTIPS, KEYPOINT_INDEX, WRIST
 from handover_drake.models import add_package, model_url
 from handover_drake.object_holds import approach_direction
 
 FINGER_RADIUS = 0.0095  # m: a finger's half thickness (SVH proximal links, an adult's fingers)
+# The palm's surface, in front of the plane of the wrist and knuckle keypoints along the palm
+# normal: the SVH's palm box (models/sdf/schunk_svh_right.sdf) is 41 mm in front at the palm's centre
+# (43.5 mm at the knuckles), its keypoint map putting the wrist and the knuckles on the joint
+# axes (44.5 mm: the face's highest corner). A constant of the receiver's hand: a person's
+# palm is thinner. The face also reaches past the index knuckle on the radial side, where the
+# card touches it in 8 % of the wt targets; a palm modelled that far moved the card out of
+# its pinch (held 24 -> 12 of 24 validation receivers) and is not.
+PALM_DEPTH = 0.0445  # m
+_PALM_GRID = 10  # points per side of the palm's grid (about 9 mm apart on the SVH)
 STEP = 0.001  # m
 DEFAULT_MARGIN = 0.0  # m
 DEFAULT_MAX_SHIFT = 0.03  # m
+LATERAL_REACH = 0.008  # m
+LATERAL_STEP = 0.002  # m
 # Where the closing hand holds the object better than at eq. 1's point (m, in T), by the
 # closing check (benchmarks/closing_tolerance.py) on receivers outside the evaluation's
 # seeds. rc: the disk 6 mm toward the wrist along its axis and 3 mm along -y (12
@@ -56,6 +76,7 @@ HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.
                                                          "wp": (-0.002, 0.0, 0.0),
                                                          "rp": (-0.002, 0.0, 0.0)}
 _POINTS_PER_BONE = 8
+_CHUNK = 512  # candidate shifts evaluated at once
 _THUMB_TIP = FINGERTIPS["thumb"]
 
 
@@ -115,38 +136,82 @@ def finger_points(keypoints: np.ndarray) -> np.ndarray:
     return np.concatenate(points)
 
 
+def palm_points(keypoints: np.ndarray, palm_depth: float = PALM_DEPTH) -> np.ndarray:
+    """Points (_PALM_GRID**2, 3) spanning the palm (the fan from the wrist to the line of the
+    index and little knuckles), ``palm_depth - FINGER_RADIUS`` in front of it along the palm
+    normal: with the capsules' radius, the palm's surface lies ``palm_depth`` in front."""
+    keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
+    wrist = keypoints[WRIST]
+    t = np.linspace(0.0, 1.0, _PALM_GRID)
+    index, little = keypoints[KEYPOINT_INDEX["index_mcp"]], keypoints[KEYPOINT_INDEX["little_mcp"]]
+    knuckles = index + np.outer(t, little - index)
+    fan = wrist + t[:, None, None] * (knuckles[None, :, :] - wrist)
+    return fan.reshape(-1, 3) + (palm_depth - FINGER_RADIUS) * palm_normal(keypoints)
+
+
+def hand_points(keypoints: np.ndarray, palm_depth: float = PALM_DEPTH) -> np.ndarray:
+    """``finger_points`` and ``palm_points``: with capsules of radius FINGER_RADIUS, the
+    refinement's model of the receiver's hand (``palm_depth`` 0: the fingers only)."""
+    if palm_depth == 0.0:
+        return finger_points(keypoints)
+    return np.concatenate([finger_points(keypoints), palm_points(keypoints, palm_depth)])
+
+
 def _clearance(X_WO: RigidTransform, p_WP: np.ndarray, sdf) -> float:
     return float(sdf(X_WO.inverse().multiply(p_WP.T).T).min() - FINGER_RADIUS)
 
 
 def keypoint_clearance(X_WO: RigidTransform, keypoints: np.ndarray, object_name: str) -> float:
-    """The smallest distance (m) between the object at X_WO and the keypoints' finger
-    capsules (``finger_points``); negative where they overlap."""
-    return _clearance(X_WO, finger_points(keypoints), object_sdf(object_name))
+    """The smallest distance (m) between the object at X_WO and the keypoints' hand model
+    (``hand_points``); negative where they overlap."""
+    return _clearance(X_WO, hand_points(keypoints), object_sdf(object_name))
+
+
+def _shifts(u: np.ndarray, max_shift: float, lateral_reach: float) -> np.ndarray:
+    """Candidate moves (N, 3) in T, nearest first: back along ``u`` by 0..max_shift and
+    across it by up to ``lateral_reach`` on each of two axes normal to ``u``, on grids of
+    ``STEP`` and ``LATERAL_STEP`` (ties: the least sideways first)."""
+    v = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    v /= np.linalg.norm(v)
+    w = np.cross(u, v)
+    back = np.arange(0.0, max_shift + 0.5 * STEP, STEP)
+    across = np.arange(-lateral_reach, lateral_reach + 0.5 * LATERAL_STEP, LATERAL_STEP)
+    s, a, b = (grid.ravel() for grid in np.meshgrid(back, across, across, indexing="ij"))
+    shifts = s[:, None] * u + a[:, None] * v + b[:, None] * w
+    order = np.lexsort((np.hypot(a, b), np.round(np.linalg.norm(shifts, axis=1) / STEP, 6)))
+    return shifts[order]
 
 
 def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: float = DEFAULT_MARGIN,
-                     max_shift: float = DEFAULT_MAX_SHIFT) -> RigidTransform:
-    """X_WT, slid back along the object's approach direction until the object clears the
-    keypoints' finger capsules by ``margin`` (m); see the module docstring."""
+                     max_shift: float = DEFAULT_MAX_SHIFT, lateral_reach: float = LATERAL_REACH,
+                     palm_depth: float = PALM_DEPTH) -> RigidTransform:
+    """X_WT moved by the smallest shift (back along the object's approach direction by at
+    most ``max_shift``, across it by at most ``lateral_reach``, m) after which the object
+    clears the keypoints' finger capsules by ``margin`` (m); see the module docstring."""
     object_name = get_topology(topology).object_name
-    u = approach_direction(object_name)
-    p_WP, sdf = finger_points(keypoints), object_sdf(object_name)
-    best, best_clearance = X_WT, -np.inf
-    for shift in np.arange(0.0, max_shift + 0.5 * STEP, STEP):
-        X = X_WT @ RigidTransform(shift * u)
-        clearance = _clearance(X, p_WP, sdf)
-        if clearance >= margin:
-            return X
-        if clearance > best_clearance:
-            best, best_clearance = X, clearance
-    return best
+    p_WP, sdf = hand_points(keypoints, palm_depth), object_sdf(object_name)
+    if _clearance(X_WT, p_WP, sdf) >= margin:
+        return X_WT
+    shifts = _shifts(approach_direction(object_name), max_shift, lateral_reach)
+    p_TP = X_WT.inverse().multiply(p_WP.T).T
+    best, best_clearance = shifts[0], -np.inf
+    for chunk in np.array_split(shifts, max(len(shifts) // _CHUNK, 1)):
+        # clearance of every candidate in the chunk: the object at T moved by the shift
+        clearances = sdf((p_TP[None, :, :] - chunk[:, None, :]).reshape(-1, 3)).reshape(len(chunk), -1).min(axis=1)
+        clearances -= FINGER_RADIUS
+        clear = np.flatnonzero(clearances >= margin)
+        if clear.size:
+            return X_WT @ RigidTransform(chunk[clear[0]])
+        if clearances.max() > best_clearance:
+            best, best_clearance = chunk[clearances.argmax()], clearances.max()
+    return X_WT @ RigidTransform(best)
 
 
-def refined_object_pose(keypoints, topology: str) -> RigidTransform:
+def refined_object_pose(keypoints, topology: str, lateral_reach: float = LATERAL_REACH,
+                        palm_depth: float = PALM_DEPTH) -> RigidTransform:
     """The target of a hand (21, 3) and a topology: paper eq. 1 / the "wt" rule
     (``pose_estimation.estimate_object_pose``), moved by the topology's ``HOLD_OFFSETS_T``,
-    then ``clear_of_fingers``."""
+    then ``clear_of_fingers`` (with ``lateral_reach`` and ``palm_depth``)."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     X_WT = estimate_object_pose(keypoints, topology) @ RigidTransform(HOLD_OFFSETS_T.get(topology, np.zeros(3)))
-    return clear_of_fingers(X_WT, keypoints, topology)
+    return clear_of_fingers(X_WT, keypoints, topology, lateral_reach=lateral_reach, palm_depth=palm_depth)

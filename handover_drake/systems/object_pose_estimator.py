@@ -12,14 +12,14 @@ from handover_drake.grasp.topologies import TOPOLOGIES
 
 
 class ObjectPoseEstimator(LeafSystem):
-    """``refined_object_pose`` (paper eq. 1 / the "wt" rule, then backed out of the
-    keypoints' fingers: ``grasp.target_refinement``) as a LeafSystem.
+    """``refined_object_pose`` (paper eq. 1 / the "wt" rule, then moved out of the
+    keypoints' hand: ``grasp.target_refinement``) as a LeafSystem.
 
     Inputs ``keypoints``: 63-vector, (21, 3) row-major, world frame, metres;
     ``topology``: 1-vector, the topology index into ``TOPOLOGIES`` (as output by
     ``GraspTopologyClassifier``). Output ``X_WT``: abstract RigidTransform, origin p_m,
     +z the object axis, +x the palm normal made orthogonal (see ``pose_estimation``),
-    slid back along the object's approach where the object would cut into the fingers.
+    moved (back along the object's approach, or across it) where the object would cut into the hand.
     Computed on demand and cached on the two inputs; a non-integer or out-of-range
     topology index raises ValueError. All-NaN keypoints (no hand found yet) give a
     target at a NaN position (consumers such as TargetMarker skip non-finite poses).
