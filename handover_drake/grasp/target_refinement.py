@@ -67,12 +67,15 @@ LATERAL_STEP = 0.002  # m
 # receivers: held 9 at eq. 1's point, 12 at 4 and at 8 mm along (0, -0.5, -0.85)). wt: the
 # card 2 mm deeper between the thumb and the index, along (1, 1, 0) (24 receivers: held 22
 # at eq. 1's point, 24 at 2 and at 4 mm along x, y, (1, 1, 0) or (1, 1, 1), one touching
-# at every offset). wp, rp: 2 mm deeper along the approach (-x), as the evaluation's hand
+# at every offset), and 2 mm more along x: a policy that comes in along +x closes 2.5 mm
+# short along x, out of that window (the end-to-end evaluation on 50 wt receivers outside
+# its seeds, ``evaluate --topologies wt --seed 500 --trials 50``: run v16 80 % -> 94 %, run
+# v15, which comes in along +z, 98 % either way). wp, rp: 2 mm deeper along the approach (-x), as the evaluation's hand
 # closes when the object is 3 mm away (``evaluate.CLOSING_GATE``), i.e. about 3 mm back
 # along the approach (24 receivers, held at -3, -2, 0, +1, +3 mm along x: wp 23, 23, 23,
 # 21, 19; rp 21, 21, 21, 21, 16).
 HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.0051),
-                                                         "wt": (0.0014142, 0.0014142, 0.0),
+                                                         "wt": (0.0034142, 0.0014142, 0.0),
                                                          "wp": (-0.002, 0.0, 0.0),
                                                          "rp": (-0.002, 0.0, 0.0)}
 _POINTS_PER_BONE = 8
