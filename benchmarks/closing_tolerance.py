@@ -32,7 +32,11 @@ import numpy as np  # noqa: E402
 from pydrake.math import RigidTransform  # noqa: E402
 
 from handover_drake.envs.handover_env import HandoverEnv  # noqa: E402
-from handover_drake.grasp.target_refinement import LATERAL_REACH, PALM_DEPTH, refined_object_pose  # noqa: E402
+from handover_drake.grasp.target_refinement import (  # noqa: E402
+    LATERAL_REACH,
+    PALM_DEPTH,
+    refined_object_pose,
+)
 from handover_drake.grasp.topologies import TOPOLOGIES, get_topology  # noqa: E402
 from handover_drake.object_holds import approach_direction  # noqa: E402
 

@@ -40,8 +40,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from handover_drake.grasp.pose_estimation import estimate_object_pose
-from handover_drake.grasp.topologies import get_topology
 from handover_drake.grasp.preprocessing import palm_normal
+from handover_drake.grasp.topologies import get_topology
 from handover_drake.hand.keypoints import BONES, FINGERTIPS, KEYPOINT_INDEX, WRIST
 from handover_drake.models import add_package, model_url
 from handover_drake.object_holds import approach_direction
