@@ -190,7 +190,8 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: flo
                      palm_depth: float = PALM_DEPTH) -> RigidTransform:
     """X_WT moved by the smallest shift (back along the object's approach direction by at
     most ``max_shift``, across it by at most ``lateral_reach``, m) after which the object
-    clears the keypoints' finger capsules by ``margin`` (m); see the module docstring."""
+    clears the keypoints' hand model (``hand_points``, the palm at ``palm_depth``) by
+    ``margin`` (m); see the module docstring."""
     object_name = get_topology(topology).object_name
     p_WP, sdf = hand_points(keypoints, palm_depth), object_sdf(object_name)
     if _clearance(X_WT, p_WP, sdf) >= margin:
