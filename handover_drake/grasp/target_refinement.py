@@ -1,4 +1,4 @@
-"""Moving the estimated target out of the receiver's fingers (a refinement of paper eq. 1).
+"""Moving the estimated target out of the receiver's hand (a refinement of paper eq. 1).
 
 Eq. 1 puts the object's centre midway between the thumb tip and the contact finger. A
 receiver whose hand is flexed more than its object needs leaves no room there: the
@@ -48,9 +48,9 @@ from handover_drake.object_holds import approach_direction
 
 FINGER_RADIUS = 0.0095  # m: a finger's half thickness (SVH proximal links, an adult's fingers)
 # The palm's surface, in front of the plane of the wrist and knuckle keypoints along the palm
-# normal: the SVH's palm box (models/sdf/schunk_svh_right.sdf) is 41 mm in front at the palm's centre
-# (43.5 mm at the knuckles), its keypoint map putting the wrist and the knuckles on the joint
-# axes (44.5 mm: the face's highest corner). A constant of the receiver's hand: a person's
+# normal: the SVH's palm box (models/sdf/schunk_svh_right.sdf) is 41 mm in front at the
+# palm's centre (43.5 mm at the knuckles), its keypoint map putting the wrist and the
+# knuckles on the joint axes (44.5 mm: the face's highest corner). A constant of the receiver's hand: a person's
 # palm is thinner. The face also reaches past the index knuckle on the radial side, where the
 # card touches it in 8 % of the wt targets; a palm modelled that far moved the card out of
 # its pinch (held 24 -> 12 of 24 validation receivers) and is not.
@@ -70,9 +70,9 @@ LATERAL_STEP = 0.002  # m
 # at every offset), and 2 mm more along x: a policy that comes in along +x closes 2.5 mm
 # short along x, out of that window (the end-to-end evaluation on 50 wt receivers outside
 # its seeds, ``evaluate --topologies wt --seed 500 --trials 50``: run v16 80 % -> 94 %, run
-# v15, which comes in along +z, 98 % either way). wp, rp: 2 mm deeper along the approach (-x), as the evaluation's hand
-# closes when the object is 3 mm away (``evaluate.CLOSING_GATE``), i.e. about 3 mm back
-# along the approach (24 receivers, held at -3, -2, 0, +1, +3 mm along x: wp 23, 23, 23,
+# v15, which comes in along +z, 98 % either way). wp, rp: 2 mm deeper along the approach
+# (-x), as the evaluation's hand closes when the object is 3 mm away
+# (``evaluate.CLOSING_GATE``), i.e. about 3 mm back along the approach (24 receivers, held at -3, -2, 0, +1, +3 mm along x: wp 23, 23, 23,
 # 21, 19; rp 21, 21, 21, 21, 16).
 HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.0051),
                                                          "wt": (0.0034142, 0.0014142, 0.0),
@@ -160,8 +160,14 @@ def hand_points(keypoints: np.ndarray, palm_depth: float = PALM_DEPTH) -> np.nda
     return np.concatenate([finger_points(keypoints), palm_points(keypoints, palm_depth)])
 
 
+def _clearances(p_OP: np.ndarray, sdf) -> np.ndarray:
+    """The clearance (m) of the object to the capsules around each of K sets of hand points
+    (K, M, 3) in the object frame: (K,)."""
+    return sdf(p_OP.reshape(-1, 3)).reshape(len(p_OP), -1).min(axis=1) - FINGER_RADIUS
+
+
 def _clearance(X_WO: RigidTransform, p_WP: np.ndarray, sdf) -> float:
-    return float(sdf(X_WO.inverse().multiply(p_WP.T).T).min() - FINGER_RADIUS)
+    return float(_clearances(X_WO.inverse().multiply(p_WP.T).T[None], sdf)[0])
 
 
 def keypoint_clearance(X_WO: RigidTransform, keypoints: np.ndarray, object_name: str) -> float:
@@ -170,10 +176,12 @@ def keypoint_clearance(X_WO: RigidTransform, keypoints: np.ndarray, object_name:
     return _clearance(X_WO, hand_points(keypoints), object_sdf(object_name))
 
 
-def _shifts(u: np.ndarray, max_shift: float, lateral_reach: float) -> np.ndarray:
-    """Candidate moves (N, 3) in T, nearest first: back along ``u`` by 0..max_shift and
-    across it by up to ``lateral_reach`` on each of two axes normal to ``u``, on grids of
-    ``STEP`` and ``LATERAL_STEP`` (ties: the least sideways first)."""
+@cache
+def _shifts(u: tuple[float, float, float], max_shift: float, lateral_reach: float) -> np.ndarray:
+    """Candidate moves (N, 3) in T, nearest first, read-only: back along ``u`` by
+    0..max_shift and across it by up to ``lateral_reach`` on each of two axes normal to
+    ``u``, on grids of ``STEP`` and ``LATERAL_STEP`` (ties: the least sideways first)."""
+    u = np.asarray(u)
     v = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
     v /= np.linalg.norm(v)
     w = np.cross(u, v)
@@ -182,7 +190,9 @@ def _shifts(u: np.ndarray, max_shift: float, lateral_reach: float) -> np.ndarray
     s, a, b = (grid.ravel() for grid in np.meshgrid(back, across, across, indexing="ij"))
     shifts = s[:, None] * u + a[:, None] * v + b[:, None] * w
     order = np.lexsort((np.hypot(a, b), np.round(np.linalg.norm(shifts, axis=1) / STEP, 6)))
-    return shifts[order]
+    shifts = shifts[order]
+    shifts.flags.writeable = False
+    return shifts
 
 
 def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: float = DEFAULT_MARGIN,
@@ -196,13 +206,11 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: flo
     p_WP, sdf = hand_points(keypoints, palm_depth), object_sdf(object_name)
     if _clearance(X_WT, p_WP, sdf) >= margin:
         return X_WT
-    shifts = _shifts(approach_direction(object_name), max_shift, lateral_reach)
+    shifts = _shifts(tuple(approach_direction(object_name)), max_shift, lateral_reach)
     p_TP = X_WT.inverse().multiply(p_WP.T).T
     best, best_clearance = shifts[0], -np.inf
     for chunk in np.array_split(shifts, max(len(shifts) // _CHUNK, 1)):
-        # clearance of every candidate in the chunk: the object at T moved by the shift
-        clearances = sdf((p_TP[None, :, :] - chunk[:, None, :]).reshape(-1, 3)).reshape(len(chunk), -1).min(axis=1)
-        clearances -= FINGER_RADIUS
+        clearances = _clearances(p_TP[None, :, :] - chunk[:, None, :], sdf)  # the object at T moved by each shift
         clear = np.flatnonzero(clearances >= margin)
         if clear.size:
             return X_WT @ RigidTransform(chunk[clear[0]])
