@@ -242,7 +242,7 @@ def benchmark_rendered(photos: Path, repeats: int, renders: int = 200) -> dict:
         set_schunk_posture(plant, plant_context, model, waiting if i % 2 == 0 else closed)
         rgb = station.GetOutputPort("hand_camera.rgb_image").Eval(context).data[:, :, :3]
         depth = station.GetOutputPort("hand_camera.depth_image").Eval(context).data[:, :, 0]
-        truth_W = station.GetOutputPort("schunk.keypoints").Eval(context).reshape(21, 3)
+        truth_W = station.receiver_keypoints(context)
         start = time.perf_counter()
         detection = detector.detect(rgb, depth, intrinsics)
         seconds.append(time.perf_counter() - start)

@@ -38,7 +38,7 @@ def main() -> None:
         for trial in range(args.trials):
             env.reset(seed=trial_seed(args.seed, topology, trial))
             backend = env.backend
-            keypoints = backend.station.GetOutputPort("schunk.keypoints").Eval(backend.station_context).reshape(21, 3)
+            keypoints = backend.station.receiver_keypoints(backend.station_context)
             X_WT_eq1 = estimate_object_pose(keypoints, topology)
             moved = not X_WT_eq1.IsNearlyEqualTo(backend.X_WT, 1e-12)
             rows.append((backend.object_clearance(X_WT_eq1), backend.object_clearance(backend.X_WT), moved))

@@ -58,7 +58,7 @@ def receiver_target(station, code: str):
     moved out of the hand (``grasp.target_refinement``)
     (the station's classifier path is shown by its target marker but not trusted here)."""
     context = station.CreateDefaultContext()
-    keypoints = station.GetOutputPort("schunk.keypoints").Eval(context).reshape(21, 3)
+    keypoints = station.receiver_keypoints(context)
     return refined_object_pose(keypoints, code)
 
 

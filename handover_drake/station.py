@@ -325,9 +325,9 @@ class HandoverStation(Diagram):
     """The station Diagram (see the module docstring for its exported ports).
 
     Beyond the ports it offers ``plant()``, ``scenario``, ``handles`` (the
-    HandoverPlant with the model instances and the grasp weld), ``X_HO`` and
+    HandoverPlant with the model instances and the grasp weld), ``X_HO``,
     ``set_object_held(context, held)``, which switches the grasp weld in a station
-    context (release at handover).
+    context (release at handover), and ``receiver_keypoints(context)``.
     """
 
     def __init__(self, scenario: Scenario, meshcat: Meshcat | None = None):
@@ -377,6 +377,11 @@ class HandoverStation(Diagram):
     @property
     def X_HO(self) -> RigidTransform:
         return self.handles.X_HO
+
+    def receiver_keypoints(self, station_context) -> np.ndarray:
+        """The receiver's 21 hand keypoints (21, 3) in world, from the ``schunk.keypoints``
+        port in ``station_context``."""
+        return self.GetOutputPort("schunk.keypoints").Eval(station_context).reshape(21, 3)
 
     def set_object_held(self, station_context, held: bool) -> None:
         """Activates (held) or releases (not held) the AR10's grasp weld in ``station_context``."""

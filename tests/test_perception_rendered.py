@@ -30,7 +30,7 @@ def render():
                            plant.GetModelInstanceByName("schunk_svh_right"), q)
         rgb = station.GetOutputPort("hand_camera.rgb_image").Eval(context).data[:, :, :3].copy()
         depth = station.GetOutputPort("hand_camera.depth_image").Eval(context).data[:, :, 0].copy()
-        truth_W = station.GetOutputPort("schunk.keypoints").Eval(context).reshape(21, 3)
+        truth_W = station.receiver_keypoints(context)
         return rgb, depth, intrinsics, X_WC.inverse().multiply(X_WHand), X_WC.inverse().multiply(truth_W.T).T
 
     return _render

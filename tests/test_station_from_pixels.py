@@ -21,7 +21,7 @@ def _initialized(scenario_name: str, topology: str):
 def test_keypoints_found_in_the_camera_images_drive_the_target():
     station, context = _initialized("from_pixels", "wc")
     detected = station.GetOutputPort("camera_keypoints.p_WK").Eval(context).reshape(21, 3)
-    truth = station.GetOutputPort("schunk.keypoints").Eval(context).reshape(21, 3)
+    truth = station.receiver_keypoints(context)
     # One finger radius (~1 cm) is the scale at which a wrong fit shows; a right one is ~1 mm.
     assert np.linalg.norm(detected - truth, axis=1).max() < 0.01
     assert station.GetOutputPort("camera_keypoints.status").Eval(context)[0] == 0  # DetectionStatus.OK

@@ -96,7 +96,7 @@ def test_the_envs_target_is_eq1_backed_out_of_the_fingers():
     for seed in range(30):
         env.reset(seed=seed)
         backend = env.backend
-        keypoints = backend.station.GetOutputPort("schunk.keypoints").Eval(backend.station_context).reshape(21, 3)
+        keypoints = backend.station.receiver_keypoints(backend.station_context)
         X_WT_eq1 = estimate_object_pose(keypoints, "wh")
         if keypoint_clearance(X_WT_eq1, keypoints, "large_cylinder") < 0.0:
             moved += 1

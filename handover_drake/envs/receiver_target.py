@@ -26,5 +26,5 @@ def receiver_target(station, station_context, topology: str, source: str) -> Rig
         if station.HasInputPort("target.X_WT"):
             raise ValueError("target source 'station' needs a scenario with target_from_keypoints: true")
         return station.GetOutputPort("target.X_WT").Eval(station_context)
-    keypoints = station.GetOutputPort("schunk.keypoints").Eval(station_context).reshape(21, 3)
+    keypoints = station.receiver_keypoints(station_context)
     return refined_object_pose(keypoints, topology)
