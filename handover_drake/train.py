@@ -209,7 +209,10 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
     from stable_baselines3.common.vec_env import VecNormalize
 
     from handover_drake.imitation import FreezeActor
+    from handover_drake.systems.ppo_policy_controller import load_trained_policy
 
+    # The source of --init-from is read first: a missing or corrupt one leaves no run folder behind.
+    source = load_trained_policy(config.init_from, "best") if config.init_from and not resume else None
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "checkpoints").mkdir(exist_ok=True)
@@ -237,8 +240,8 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
         model_path = checkpoint[0] if checkpoint else run_dir / "model.zip"
         check_model_file(model_path)
         model = PPO.load(str(model_path), env=env, device="auto", tensorboard_log=str(run_dir / "tb"))
-    elif config.init_from:
-        model = _policy_of_run(config, env, run_dir)
+    elif source is not None:
+        model = _policy_of_run(config, source, env, run_dir)
     else:
         model = _new_model(config, env, run_dir)
         if config.imitation:
@@ -281,14 +284,11 @@ def _new_model(config: TrainConfig, env, run_dir: Path):
                tensorboard_log=str(run_dir / "tb"), seed=config.seed, device="auto", verbose=0)
 
 
-def _policy_of_run(config: TrainConfig, env, run_dir: Path):
-    """A new PPO model (``config``'s hyperparameters) with the policy of the run
-    ``config.init_from`` (``load_trained_policy``: its best model, else its final one),
+def _policy_of_run(config: TrainConfig, source, env, run_dir: Path):
+    """A new PPO model (``config``'s hyperparameters) with the policy ``source`` (the
+    ``TrainedPolicy`` of the run ``config.init_from``: its best model, else its final one),
     and, with ``normalize``, ``env`` given that run's normalisation statistics. ValueError
     naming a network that does not match."""
-    from handover_drake.systems.ppo_policy_controller import load_trained_policy
-
-    source = load_trained_policy(config.init_from, "best")
     model = _new_model(config, env, run_dir)
     try:
         model.set_parameters(source.model.get_parameters(), exact_match=True, device="auto")

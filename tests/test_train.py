@@ -48,12 +48,14 @@ def test_init_from_starts_a_new_run_from_another_runs_policy(test_run, tmp_path)
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from handover_drake.systems.ppo_policy_controller import load_trained_policy
     from handover_drake.train import _policy_of_run, _vec_env, test_config
 
     config = dataclasses.replace(test_config(load_preset("dynamic")), init_from=str(test_run))
+    trained = load_trained_policy(test_run)
     env = VecNormalize(_vec_env(config, 1))
     try:
-        model = _policy_of_run(config, env, tmp_path)
+        model = _policy_of_run(config, trained, env, tmp_path)
         source = PPO.load(test_run / "best_model.zip", device="cpu")
         for name, value in source.policy.state_dict().items():
             torch.testing.assert_close(model.policy.state_dict()[name], value)
@@ -70,9 +72,13 @@ def test_init_from_starts_a_new_run_from_another_runs_policy(test_run, tmp_path)
     env = VecNormalize(_vec_env(wide, 1))
     try:
         with pytest.raises(ValueError, match="net_arch"):
-            _policy_of_run(wide, env, tmp_path)
+            _policy_of_run(wide, trained, env, tmp_path)
     finally:
         env.close()
+    no_source = tmp_path / "from_nothing"
+    with pytest.raises(FileNotFoundError, match="run folder not found"):
+        main(["--preset", "dynamic", "--init-from", str(tmp_path / "missing"), "--test", "--run-dir", str(no_source)])
+    assert not no_source.exists()  # the missing source is found before the run folder is written
 
 
 def test_presets_paper_and_default():
