@@ -2,7 +2,7 @@
 
     python -m handover_drake.evaluate RUN_DIR [--trials 100] [--topologies wc wh ...]
                                       [--model best|final] [--seed 0] [--no-recording]
-                                      [--workers 2] [--closing-gate 3]
+                                      [--workers 2] [--closing-gate 3] [--resume]
 
 For each topology, ``--trials`` seeded trials (trial i of topology t uses seed
 ``seed + 1000 * index(t) + i``: the same receivers, postures and starts for every
@@ -22,7 +22,10 @@ Writes into ``RUN_DIR/evaluation/`` (or ``--out``): ``results.json`` (every tria
 the summaries, atomically), ``success_vs_threshold.png`` (the sweep of DESIGN.md §5 on
 the pose at closing, with the hold check and no contact), one Meshcat recording per
 topology ``recording_<topology>.html`` (the policy's first trial); prints a table per
-topology, policy and baseline side by side.
+topology, policy and baseline side by side. While it runs, ``results.partial.json`` keeps
+every finished job (``JOB_TRIALS`` trials of one topology and policy, written atomically);
+an evaluation killed part-way (Ctrl-C, SIGTERM: its worker processes end with it) and run
+again with the same arguments and ``--resume`` loses at most the jobs under way.
 
 ``--fidelity kinematic`` runs the same trials in the training env's kinematic fidelity,
 without the physical closing check (a trial then succeeds when the object reaches the
@@ -34,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from collections import Counter
@@ -49,6 +53,8 @@ from handover_drake.systems.ppo_policy_controller import MODEL_FILES, ScriptedSe
 from handover_drake.systems.twist_command import CONTROL_PERIOD
 
 SETTLE_STEPS = 20  # at most 2 s after the tolerances are first reached
+JOB_TRIALS = 25  # trials per job: what a worker runs at once, and what a resumed evaluation may redo
+PARTIAL_FILE = "results.partial.json"  # the finished jobs of an evaluation under way
 CLOSING_GATE = 0.003  # m: the receiver's hand closes once the object is this close
 # As the demo: the closing hand holds its objects more reliably with hydroelastic contact.
 DEFAULT_SCENARIO = "hydroelastic"
@@ -205,12 +211,13 @@ def _run_trials(run_dir: Path, which: str, policy_index: int, topology: str, ind
 def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str = "best", seed: int = 0,
              recordings: bool = True, out_dir: Path | None = None, progress: bool = True,
              workers: int = 1, fidelity: str = "dynamic", scenario: str = DEFAULT_SCENARIO,
-             closing_gate: float = CLOSING_GATE) -> dict:
+             closing_gate: float = CLOSING_GATE, resume: bool = False) -> dict:
     """Evaluates the run's policy and the scripted baseline; returns the results dict.
-    ``workers`` processes share the trials (one job per topology and policy); the
-    recorded trial (the policy's first of each topology) runs in this process."""
+    ``workers`` processes share the trials (jobs of at most ``JOB_TRIALS`` trials of one
+    topology and policy); the recorded trial (the policy's first of each topology) runs in
+    this process. Each finished job is kept in ``PARTIAL_FILE`` (atomically); ``resume``
+    takes the finished jobs from there (same settings only) and runs the rest."""
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
 
     from tqdm import tqdm
 
@@ -232,47 +239,89 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
         env_kwargs["scenario_name"] = scenario
     out_dir = Path(out_dir) if out_dir else run_dir / "evaluation"
     out_dir.mkdir(parents=True, exist_ok=True)
-    jobs, recorded = [], {}
+    settings = {"run_dir": str(run_dir), "model": which, "fidelity": fidelity, "trials_per_topology": trials,
+                "seed": seed, "scenario": scenario if fidelity == "dynamic" else None, "closing_gate": closing_gate,
+                "topologies": list(topologies), "recordings": recordings}
+    partial = out_dir / PARTIAL_FILE
+    done = _finished_jobs(partial, settings) if resume else {}
+    jobs = []  # (key, job arguments) in the order of the results
     for topology in topologies:
         for index in range(len(policies)):
             first = 1 if recordings and index == 0 else 0
             if first:
-                recorded[topology] = None
-            if trials > first:
-                jobs.append((run_dir, which, index, topology, list(range(first, trials)), seed, env_kwargs,
-                             fidelity, closing_gate))
-    job_records = []
-    with tqdm(total=len(topologies) * trials * len(policies), disable=not progress, desc="trials") as bar:
-        if recordings:
-            from pydrake.geometry import Meshcat
+                jobs.append((f"recording/{topology}", None))
+            for start in range(first, trials, JOB_TRIALS):
+                indices = list(range(start, min(start + JOB_TRIALS, trials)))
+                jobs.append((f"{index}/{topology}/{start}", (run_dir, which, index, topology, indices, seed,
+                                                             env_kwargs, fidelity, closing_gate)))
 
-            meshcat = Meshcat()
-            for topology in recorded:
-                recorded[topology] = record_trial(meshcat, policies[0], topology, trial_seed(seed, topology, 0),
-                                                  env_kwargs, out_dir / f"recording_{topology}.html", closing_gate)
-                bar.update()
-        if workers == 1:
-            for job in jobs:
-                job_records.append(_run_trials(*job))
-                bar.update(len(job[4]))
-        else:
-            # spawn, not fork: this process already runs Meshcat's and torch's threads.
-            with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-                futures = [pool.submit(_run_trials, *job) for job in jobs]
-                for job, future in zip(jobs, futures):
-                    job_records.append(future.result())
-                    bar.update(len(job[4]))
-    records = list(recorded.values())
-    records += [r for chunk in job_records for r in chunk]
+    def finished(key: str, records: list[dict]) -> None:
+        done[key] = records
+        write_text_atomic(partial, json.dumps({"settings": settings, "jobs": done}))
+        bar.update(len(records))
+
+    pending = [(key, job) for key, job in jobs if key not in done]
+    try:
+        with tqdm(total=len(topologies) * trials * len(policies), disable=not progress, desc="trials",
+                  initial=sum(len(records) for records in done.values())) as bar:
+            if done:
+                bar.write(f"resuming: {bar.n} trials kept from {partial}")
+            recorded = [(key, job) for key, job in pending if job is None]
+            if recorded:
+                from pydrake.geometry import Meshcat
+
+                meshcat = Meshcat()
+                for key, _ in recorded:
+                    topology = key.split("/")[1]
+                    finished(key, [record_trial(meshcat, policies[0], topology, trial_seed(seed, topology, 0), env_kwargs,
+                                                out_dir / f"recording_{topology}.html", closing_gate)])
+            pending = [(key, job) for key, job in pending if job is not None]
+            if workers == 1:
+                for key, job in pending:
+                    finished(key, _run_trials(*job))
+            elif pending:
+                # spawn, not fork: this process already runs Meshcat's and torch's threads. Leaving
+                # the block (an error, Ctrl-C, SIGTERM via main) terminates the workers.
+                with multiprocessing.get_context("spawn").Pool(min(workers, len(pending))) as pool:
+                    for key, records in pool.imap_unordered(_run_job, pending):
+                        finished(key, records)
+    except (KeyboardInterrupt, SystemExit):
+        kept = sum(len(records) for records in done.values())
+        print(f"interrupted: {kept} finished trials kept in {partial}; run again with --resume to go on",
+              file=sys.stderr)
+        raise
+    records = [r for key, _ in jobs for r in done[key]]
     summary = summarize(records)
-    results = {"run_dir": str(run_dir), "model": which, "fidelity": fidelity, "trials_per_topology": trials,
-               "seed": seed, "scenario": scenario if fidelity == "dynamic" else None, "closing_gate": closing_gate,
-               "topologies": list(topologies), "summary": summary, "sweep": sweep(records), "trials": records}
+    results = {**{k: v for k, v in settings.items() if k != "recordings"}, "summary": summary,
+               "sweep": sweep(records), "trials": records}
     write_text_atomic(out_dir / "results.json", json.dumps(results, indent=1))
+    partial.unlink(missing_ok=True)
     plot_sweep(records, out_dir / "success_vs_threshold.png")
     print(format_tables(summary))
     print(f"results -> {out_dir / 'results.json'}")
     return results
+
+
+def _run_job(keyed_job: tuple) -> tuple[str, list[dict]]:
+    key, job = keyed_job
+    return key, _run_trials(*job)
+
+
+def _finished_jobs(partial: Path, settings: dict) -> dict:
+    """The finished jobs kept in ``partial`` by an evaluation with ``settings``; {} when
+    there is no such file; ValueError for a corrupt file or one made with other settings."""
+    if not partial.is_file():
+        return {}
+    try:
+        kept = json.loads(partial.read_text())
+        kept_settings, jobs = kept["settings"], kept["jobs"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"corrupt partial results {partial}: {error}; rerun without --resume") from None
+    differing = sorted(k for k in settings.keys() | kept_settings.keys() if settings.get(k) != kept_settings.get(k))
+    if differing:
+        raise ValueError(f"partial results {partial} were made with other settings ({', '.join(differing)}); "
+                         "rerun with the same arguments, or without --resume to start over")
+    return jobs
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -292,13 +341,20 @@ def main(argv: list[str] | None = None) -> dict:
                         help=f"named station scenario of the dynamic trials (default {DEFAULT_SCENARIO})")
     parser.add_argument("--closing-gate", type=float, default=1000 * CLOSING_GATE,
                         help=f"mm: the hand closes once the object is this close (default {1000 * CLOSING_GATE:g})")
+    parser.add_argument("--resume", action="store_true",
+                        help=f"keep the finished jobs of an interrupted evaluation ({PARTIAL_FILE}) and run the rest")
     args = parser.parse_args(argv)
     return evaluate(args.run_dir, args.trials, args.topologies, args.model, args.seed,
                     not args.no_recording, args.out, not args.no_progress, args.workers, args.fidelity,
-                    args.scenario, args.closing_gate / 1000)
+                    args.scenario, args.closing_gate / 1000, args.resume)
+
+
+def _exit_on_sigterm(signum, frame):
+    raise SystemExit(128 + signum)  # unwinds like Ctrl-C: the worker pool is terminated
 
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
         main()
     except (ValueError, FileNotFoundError) as error:

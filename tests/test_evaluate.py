@@ -91,3 +91,45 @@ def test_a_trial_closes_at_the_gate_or_after_the_settle_steps():
     assert stand_off["steps"] > closer["steps"]
     wide_gate = run_trial(env, _CorridorTo(0.008), seed=3, closing_gate=0.010)
     assert wide_gate["distance"] <= 0.010 and wide_gate["steps"] < stand_off["steps"]
+
+
+def test_an_interrupted_evaluation_resumes_where_it_stopped(tiny_run, tmp_path, monkeypatch):
+    import handover_drake.evaluate as evaluation
+
+    monkeypatch.setattr(evaluation, "JOB_TRIALS", 1)  # one job per trial
+    arguments = [str(tiny_run), "--trials", "2", "--topologies", "wh", "rc", "--fidelity", "kinematic",
+                 "--no-progress"]
+    full = evaluate_main([*arguments, "--out", str(tmp_path / "full")])
+    run_trials, calls = evaluation._run_trials, []
+
+    def interrupted_after_three_jobs(*job):
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        calls.append(job)
+        return run_trials(*job)
+
+    monkeypatch.setattr(evaluation, "_run_trials", interrupted_after_three_jobs)
+    out = tmp_path / "interrupted"
+    with pytest.raises(KeyboardInterrupt):
+        evaluate_main([*arguments, "--out", str(out)])
+    assert not (out / "results.json").exists()
+    assert len(json.loads((out / evaluation.PARTIAL_FILE).read_text())["jobs"]) == 3
+    with pytest.raises(ValueError, match=r"other settings \(seed\)"):
+        evaluate_main([*arguments, "--out", str(out), "--seed", "1", "--resume"])
+    calls.clear()
+
+    def counted(*job):
+        calls.append(job)
+        return run_trials(*job)
+
+    monkeypatch.setattr(evaluation, "_run_trials", counted)
+    resumed = evaluate_main([*arguments, "--out", str(out), "--resume"])
+    assert len(calls) == 8 - 3  # 2 topologies x 2 policies x 2 trials, 3 of them kept
+
+    def without_times(records):
+        return [{k: v for k, v in r.items() if k != "wall_time"} for r in records]
+    assert without_times(resumed["trials"]) == without_times(full["trials"])  # 8 trials, 3 of them kept
+    assert resumed["summary"] == full["summary"] and not (out / evaluation.PARTIAL_FILE).exists()
+    (out / evaluation.PARTIAL_FILE).write_text("{not json")
+    with pytest.raises(ValueError, match="corrupt partial results"):
+        evaluate_main([*arguments, "--out", str(out), "--resume"])
