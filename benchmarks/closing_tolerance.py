@@ -3,6 +3,7 @@
     python benchmarks/closing_tolerance.py [--topologies wt rp ...] [--receivers 12]
                                            [--offsets 0 4 8 12] [--direction X Y Z] [--seed 500]
                                            [--lateral-reach 0 8] [--palm-depth 0 44.5]
+                                           [--palm-edge 0 12.4]
 
 For each topology and receiver (seeds ``seed + 1000 * index + i``, outside the
 evaluation's 0-99), the arm is set by differential IK (``KinematicHandover``) so that the
@@ -12,10 +13,11 @@ holds still 0.5 s and runs the closing check (``DynamicHandover.close_and_hold``
 release, 1 s). Counts held objects and placements touching the hand, per offset. Prints a table per
 topology; the last line is a one-line summary.
 
-With ``--lateral-reach`` or ``--palm-depth`` (mm, several values each) it compares ways
-of moving a blocked target out of the hand (``target_refinement.clear_of_fingers``;
-reach 0: back along the approach only; palm depth 0: no palm in the hand model; the
-other takes its default): only the receivers whose targets differ between the variants
+With ``--lateral-reach``, ``--palm-depth`` or ``--palm-edge`` (mm, several values each)
+it compares ways of moving a blocked target out of the hand
+(``target_refinement.clear_of_fingers``; reach 0: back along the approach only; palm
+depth 0: no palm in the hand model; palm edge 0: no radial edge strip; the others take
+their defaults): only the receivers whose targets differ between the variants
 are placed, at each variant's target and ``--offsets`` back along the approach from it,
 one row per variant.
 """
@@ -35,6 +37,7 @@ from handover_drake.envs.handover_env import HandoverEnv  # noqa: E402
 from handover_drake.grasp.target_refinement import (  # noqa: E402
     LATERAL_REACH,
     PALM_DEPTH,
+    PALM_RADIAL_EXTENT,
     refined_object_pose,
 )
 from handover_drake.grasp.topologies import TOPOLOGIES, get_topology  # noqa: E402
@@ -76,14 +79,14 @@ def _direction(backend, direction_T) -> np.ndarray:
 
 def held_by_refinement(kinematic: HandoverEnv, dynamic: HandoverEnv, seed: int, offsets,
                        variants) -> np.ndarray | None:
-    """(held, touched) per refinement variant ((lateral_reach, palm_depth) in m,
+    """(held, touched) per refinement variant ((lateral_reach, palm_depth, palm_edge) in m,
     ``target_refinement.refined_object_pose``) and offset (back along the approach, m) of
     the receiver of ``seed``; None where every variant gives the same target."""
     kinematic.reset(seed=seed)
     backend = kinematic.backend
     topology = backend.station.scenario.topology
-    keypoints = backend.station.GetOutputPort("schunk.keypoints").Eval(backend.station_context).reshape(21, 3)
-    targets = [refined_object_pose(keypoints, topology, reach, depth) for reach, depth in variants]
+    keypoints = backend.station.receiver_keypoints(backend.station_context)
+    targets = [refined_object_pose(keypoints, topology, *variant) for variant in variants]
     if all(X.IsExactlyEqualTo(targets[0]) for X in targets[1:]):
         return None
     u = _direction(backend, None)
@@ -104,13 +107,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=500)
     parser.add_argument("--lateral-reach", nargs="+", type=float, help="mm: compare refinements (module docstring)")
     parser.add_argument("--palm-depth", nargs="+", type=float, help="mm: compare refinements (module docstring)")
+    parser.add_argument("--palm-edge", nargs="+", type=float, help="mm: compare refinements (module docstring)")
     args = parser.parse_args()
     offsets = [o / 1000.0 for o in args.offsets]
-    compare = bool(args.lateral_reach or args.palm_depth)
-    variants = [(reach / 1000.0, depth / 1000.0) for reach in (args.lateral_reach or [1000 * LATERAL_REACH])
-                for depth in (args.palm_depth or [1000 * PALM_DEPTH])]
-    labels = [f"{1000 * r:g}/{1000 * d:g}" for r, d in variants]
-    print(f"{'topology':8s} {'reach/palm mm' if compare else '':>13s} "
+    compare = bool(args.lateral_reach or args.palm_depth or args.palm_edge)
+    variants = [(reach / 1000.0, depth / 1000.0, edge / 1000.0) for reach in (args.lateral_reach or [1000 * LATERAL_REACH])
+                for depth in (args.palm_depth or [1000 * PALM_DEPTH])
+                for edge in (args.palm_edge or [1000 * PALM_RADIAL_EXTENT])]
+    labels = [f"{1000 * r:g}/{1000 * d:g}/{1000 * e:g}" for r, d, e in variants]
+    print(f"{'topology':8s} {'reach/palm/edge mm' if compare else '':>18s} "
           + " ".join(f"{f'{o:g} mm held (touched)':>22s}" for o in args.offsets))
     held_at, placed = np.zeros((len(variants) if compare else 1, len(offsets))), 0
     for topology in args.topologies:
@@ -129,11 +134,11 @@ def main() -> None:
         placed += n
         for i, (label, per_receiver) in enumerate(rows):
             held_at[i] += per_receiver[..., 0].sum(axis=0)
-            print(f"{topology:8s} {label:>13s} " + " ".join(f"{f'{int(h)}/{n} ({int(t)})':>22s}"
+            print(f"{topology:8s} {label:>18s} " + " ".join(f"{f'{int(h)}/{n} ({int(t)})':>22s}"
                                                          for h, t in per_receiver.sum(axis=0)))
     if compare:
         print(f"summary: {placed} receivers whose refined target depends on the variant; held at "
-              + "; ".join(f"reach/palm {label} mm: " + ", ".join(f"{int(h)}/{placed} at {o:g} mm"
+              + "; ".join(f"reach/palm/edge {label} mm: " + ", ".join(f"{int(h)}/{placed} at {o:g} mm"
                                                                for h, o in zip(row, args.offsets))
                           for label, row in zip(labels, held_at)))
     else:

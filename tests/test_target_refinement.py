@@ -6,14 +6,20 @@ from pydrake.math import RigidTransform
 
 from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.grasp.pose_estimation import estimate_object_pose
+from handover_drake.evaluate import trial_seed
 from handover_drake.grasp.target_refinement import (
+    EDGE_RADIUS,
     FINGER_RADIUS,
     HOLD_OFFSETS_T,
     PALM_DEPTH,
+    PALM_EDGE_DEPTH,
+    PALM_EDGE_LENGTH,
+    PALM_RADIAL_EXTENT,
     STEP,
     clear_of_fingers,
     keypoint_clearance,
     object_sdf,
+    palm_edge_points,
     refined_object_pose,
 )
 from handover_drake.hand.keypoints import KEYPOINT_INDEX
@@ -76,17 +82,43 @@ def test_a_target_blocked_from_the_side_moves_sideways_by_the_least_that_clears(
 
 
 def test_the_palm_lies_palm_depth_in_front_of_the_wrist_and_knuckles():
-    rng = np.random.default_rng(1)
-    keypoints = np.array([-0.2, 0.0, 0.0]) + 0.02 * rng.random((21, 3))  # fingers behind the palm
-    # The palm in the plane x = -60 mm, its normal along +x (a right hand's palm faces the ball).
-    for name, p in (("wrist", [-0.06, 0.0, -0.05]), ("index_mcp", [-0.06, 0.04, 0.04]), ("middle_mcp", [-0.06, 0.013, 0.04]),
-                    ("ring_mcp", [-0.06, -0.013, 0.04]), ("little_mcp", [-0.06, -0.04, 0.04])):
-        keypoints[KEYPOINT_INDEX[name]] = p
+    keypoints = _palm_in_plane_x_minus_60mm()  # the ball at the origin faces the palm
     depth_of_ball = 0.035 + PALM_DEPTH - 0.06  # the ball's radius is 35 mm
     assert keypoint_clearance(RigidTransform(), keypoints, "ball") == pytest.approx(-depth_of_ball, abs=0.0005)
     X_refined = clear_of_fingers(RigidTransform(), keypoints, "wc")  # out of the palm along +x
     np.testing.assert_allclose(X_refined.translation(), [depth_of_ball, 0.0, 0.0], atol=0.0015)
     assert keypoint_clearance(X_refined, keypoints, "ball") >= 0.0
+
+
+def _palm_in_plane_x_minus_60mm() -> np.ndarray:
+    """Keypoints whose palm lies in the plane x = -60 mm, its normal along +x (a right
+    hand's palm facing +x), the index knuckle at y = +40 mm, the little one at -40 mm."""
+    rng = np.random.default_rng(1)
+    keypoints = np.array([-0.2, 0.0, 0.0]) + 0.02 * rng.random((21, 3))  # fingers behind the palm
+    for name, p in (("wrist", [-0.06, 0.0, -0.05]), ("index_mcp", [-0.06, 0.04, 0.04]), ("middle_mcp", [-0.06, 0.013, 0.04]),
+                    ("ring_mcp", [-0.06, -0.013, 0.04]), ("little_mcp", [-0.06, -0.04, 0.04])):
+        keypoints[KEYPOINT_INDEX[name]] = p
+    return keypoints
+
+
+def test_the_palms_radial_edge_is_a_strip_beside_the_index_knuckle():
+    points = palm_edge_points(_palm_in_plane_x_minus_60mm())
+    np.testing.assert_allclose(points[:, 0], -0.06 + PALM_EDGE_DEPTH - EDGE_RADIUS, atol=1e-12)  # under the face
+    assert points[:, 1].min() == pytest.approx(0.04) and points[:, 1].max() == pytest.approx(0.04 + PALM_RADIAL_EXTENT)
+    assert points[:, 2].max() == pytest.approx(0.04) and points[:, 2].min() == pytest.approx(0.04 - PALM_EDGE_LENGTH)
+
+
+def test_the_card_clears_the_svh_palms_radial_edge():
+    env = HandoverEnv(fidelity="kinematic", topologies=("wt",))
+    env.reset(seed=trial_seed(0, "wt", 1))  # an evaluation receiver whose card touched the palm box's edge
+    backend = env.backend
+    keypoints = backend.station.receiver_keypoints(backend.station_context)
+    without_edge = refined_object_pose(keypoints, "wt", palm_edge=0.0)
+    assert backend.object_clearance(without_edge) < 0.0  # the card cuts into the SVH's palm box
+    assert keypoint_clearance(without_edge, keypoints, "card") < 0.0  # and the edge strip sees it
+    assert backend.X_WT.IsExactlyEqualTo(refined_object_pose(keypoints, "wt"))
+    assert keypoint_clearance(backend.X_WT, keypoints, "card") >= 0.0
+    assert backend.object_clearance(backend.X_WT) > 0.0
 
 
 def test_the_envs_target_is_eq1_backed_out_of_the_fingers():

@@ -11,7 +11,9 @@ thumb's last bone ends ``FINGER_RADIUS`` short of its tip keypoint, which the SV
 keypoint map puts on the thumb's surface, the other fingers' tips on their axes), and
 the palm, ``PALM_DEPTH`` in front of the plane of the wrist and the knuckles (the SVH's
 thick palm touched the wide cylinder in 10 % of the evaluation's wh targets before it was
-modelled; 2 % after). The object's shape is read from its own SDF with Drake's parser
+modelled; 2 % after), and the palm's square radial edge beside the index knuckle, a strip of
+small balls (``palm_edge_points``: the card touched it in 8 % of the wt targets before it
+was modelled, 1 % after). The object's shape is read from its own SDF with Drake's parser
 (sphere, cylinder or box). If some capsule comes nearer than ``margin`` to the object
 at the target, the target moves by the smallest shift that clears every capsule by
 ``margin``: back along the object's approach direction (``object_holds.approach_direction``)
@@ -40,7 +42,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from handover_drake.grasp.pose_estimation import estimate_object_pose
-from handover_drake.grasp.preprocessing import palm_normal
+from handover_drake.grasp.preprocessing import palm_frame, palm_normal
 from handover_drake.grasp.topologies import get_topology
 from handover_drake.hand.keypoints import BONES, FINGERTIPS, KEYPOINT_INDEX, WRIST
 from handover_drake.models import add_package, model_url
@@ -51,11 +53,23 @@ FINGER_RADIUS = 0.0095  # m: a finger's half thickness (SVH proximal links, an a
 # normal: the SVH's palm box (models/sdf/schunk_svh_right.sdf) is 41 mm in front at the
 # palm's centre (43.5 mm at the knuckles), its keypoint map putting the wrist and the
 # knuckles on the joint axes (44.5 mm: the face's highest corner). A constant of the receiver's hand: a person's
-# palm is thinner. The face also reaches past the index knuckle on the radial side, where the
-# card touches it in 8 % of the wt targets; a palm modelled that far moved the card out of
-# its pinch (held 24 -> 12 of 24 validation receivers) and is not.
+# palm is thinner.
 PALM_DEPTH = 0.0445  # m
 _PALM_GRID = 10  # points per side of the palm's grid (about 9 mm apart on the SVH)
+# The palm's radial edge: the SVH's palm box reaches past the index knuckle on the radial side,
+# its corner line 11.2 mm out (x = -36.2 mm in base_link, the knuckle at -25 mm) and 64.5 mm
+# long, its face there 42 to 42.6 mm in front of the keypoint plane (12.4 mm out along the
+# palm frame's axis puts the strip's outer row, after the palm normal's tilt, on that line).
+# The card's face touched this square edge in 8 % of the wt targets. The capsules' rounding
+# cannot model it (capsules reaching it also reached 9.5 mm beyond it and moved the card out of
+# its pinch: held 24 -> 12 of 24 validation receivers), so the edge is a strip of points of
+# radius EDGE_RADIUS under the face.
+PALM_RADIAL_EXTENT = 0.0124  # m
+PALM_EDGE_LENGTH = 0.0645  # m
+PALM_EDGE_DEPTH = 0.0425  # m
+EDGE_RADIUS = 0.001  # m
+_EDGE_ROWS = 5  # rows of the strip, from beside the knuckle out to the edge (3 mm apart)
+_EDGE_COLUMNS = 33  # points per row, from the knuckle toward the wrist (2 mm apart)
 STEP = 0.001  # m
 DEFAULT_MARGIN = 0.0  # m
 DEFAULT_MAX_SHIFT = 0.03  # m
@@ -152,28 +166,51 @@ def palm_points(keypoints: np.ndarray, palm_depth: float = PALM_DEPTH) -> np.nda
     return fan.reshape(-1, 3) + (palm_depth - FINGER_RADIUS) * palm_normal(keypoints)
 
 
-def hand_points(keypoints: np.ndarray, palm_depth: float = PALM_DEPTH) -> np.ndarray:
-    """``finger_points`` and ``palm_points``: with capsules of radius FINGER_RADIUS, the
-    refinement's model of the receiver's hand (``palm_depth`` 0: the fingers only)."""
-    if palm_depth == 0.0:
-        return finger_points(keypoints)
-    return np.concatenate([finger_points(keypoints), palm_points(keypoints, palm_depth)])
+def palm_edge_points(keypoints: np.ndarray, extent: float = PALM_RADIAL_EXTENT) -> np.ndarray:
+    """Points (_EDGE_COLUMNS * _EDGE_ROWS, 3) ``EDGE_RADIUS`` under the palm's radial
+    edge (``PALM_EDGE_DEPTH`` in front of the wrist/knuckle plane): the strip of the palm
+    beside the index finger, from its knuckle ``extent`` radially (away from the little
+    finger) and ``PALM_EDGE_LENGTH`` back toward the wrist (``preprocessing.palm_frame``'s
+    axes)."""
+    keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
+    R_WP, _ = palm_frame(keypoints)
+    across, forward, normal = R_WP.T
+    index = keypoints[KEYPOINT_INDEX["index_mcp"]]
+    radial = across if across.dot(index - keypoints[KEYPOINT_INDEX["little_mcp"]]) > 0.0 else -across
+    back = np.linspace(0.0, PALM_EDGE_LENGTH, _EDGE_COLUMNS)[:, None, None] * -forward
+    out = np.linspace(0.0, extent, _EDGE_ROWS)[None, :, None] * radial
+    return (index + back + out).reshape(-1, 3) + (PALM_EDGE_DEPTH - EDGE_RADIUS) * normal
 
 
-def _clearances(p_OP: np.ndarray, sdf) -> np.ndarray:
-    """The clearance (m) of the object to the capsules around each of K sets of hand points
-    (K, M, 3) in the object frame: (K,)."""
-    return sdf(p_OP.reshape(-1, 3)).reshape(len(p_OP), -1).min(axis=1) - FINGER_RADIUS
+def hand_model(keypoints: np.ndarray, palm_depth: float = PALM_DEPTH,
+               palm_edge: float = PALM_RADIAL_EXTENT) -> tuple[np.ndarray, np.ndarray]:
+    """The refinement's model of the receiver's hand: points (M, 3) and radii (M,), the
+    hand being the union of the balls: ``finger_points`` and ``palm_points`` of radius
+    FINGER_RADIUS, ``palm_edge_points`` of radius EDGE_RADIUS (``palm_depth`` 0: the
+    fingers only; ``palm_edge`` 0: no edge strip)."""
+    parts = [(finger_points(keypoints), FINGER_RADIUS)]
+    if palm_depth > 0.0:
+        parts.append((palm_points(keypoints, palm_depth), FINGER_RADIUS))
+        if palm_edge > 0.0:
+            parts.append((palm_edge_points(keypoints, palm_edge), EDGE_RADIUS))
+    return (np.concatenate([points for points, _ in parts]),
+            np.concatenate([np.full(len(points), radius) for points, radius in parts]))
 
 
-def _clearance(X_WO: RigidTransform, p_WP: np.ndarray, sdf) -> float:
-    return float(_clearances(X_WO.inverse().multiply(p_WP.T).T[None], sdf)[0])
+def _clearances(p_OP: np.ndarray, radii: np.ndarray, sdf) -> np.ndarray:
+    """The clearance (m) of the object to the balls of ``radii`` (M,) around each of K sets
+    of hand points (K, M, 3) in the object frame: (K,)."""
+    return (sdf(p_OP.reshape(-1, 3)).reshape(len(p_OP), -1) - radii).min(axis=1)
+
+
+def _clearance(X_WO: RigidTransform, p_WP: np.ndarray, radii: np.ndarray, sdf) -> float:
+    return float(_clearances(X_WO.inverse().multiply(p_WP.T).T[None], radii, sdf)[0])
 
 
 def keypoint_clearance(X_WO: RigidTransform, keypoints: np.ndarray, object_name: str) -> float:
     """The smallest distance (m) between the object at X_WO and the keypoints' hand model
-    (``hand_points``); negative where they overlap."""
-    return _clearance(X_WO, hand_points(keypoints), object_sdf(object_name))
+    (``hand_model``); negative where they overlap."""
+    return _clearance(X_WO, *hand_model(keypoints), object_sdf(object_name))
 
 
 @cache
@@ -197,20 +234,20 @@ def _shifts(u: tuple[float, float, float], max_shift: float, lateral_reach: floa
 
 def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: float = DEFAULT_MARGIN,
                      max_shift: float = DEFAULT_MAX_SHIFT, lateral_reach: float = LATERAL_REACH,
-                     palm_depth: float = PALM_DEPTH) -> RigidTransform:
+                     palm_depth: float = PALM_DEPTH, palm_edge: float = PALM_RADIAL_EXTENT) -> RigidTransform:
     """X_WT moved by the smallest shift (back along the object's approach direction by at
     most ``max_shift``, across it by at most ``lateral_reach``, m) after which the object
-    clears the keypoints' hand model (``hand_points``, the palm at ``palm_depth``) by
-    ``margin`` (m); see the module docstring."""
+    clears the keypoints' hand model (``hand_model`` with ``palm_depth`` and ``palm_edge``)
+    by ``margin`` (m); see the module docstring."""
     object_name = get_topology(topology).object_name
-    p_WP, sdf = hand_points(keypoints, palm_depth), object_sdf(object_name)
-    if _clearance(X_WT, p_WP, sdf) >= margin:
+    (p_WP, radii), sdf = hand_model(keypoints, palm_depth, palm_edge), object_sdf(object_name)
+    if _clearance(X_WT, p_WP, radii, sdf) >= margin:
         return X_WT
     shifts = _shifts(tuple(approach_direction(object_name)), max_shift, lateral_reach)
     p_TP = X_WT.inverse().multiply(p_WP.T).T
     best, best_clearance = shifts[0], -np.inf
     for chunk in np.array_split(shifts, max(len(shifts) // _CHUNK, 1)):
-        clearances = _clearances(p_TP[None, :, :] - chunk[:, None, :], sdf)  # the object at T moved by each shift
+        clearances = _clearances(p_TP[None, :, :] - chunk[:, None, :], radii, sdf)  # the object at T moved by each shift
         clear = np.flatnonzero(clearances >= margin)
         if clear.size:
             return X_WT @ RigidTransform(chunk[clear[0]])
@@ -220,10 +257,11 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: flo
 
 
 def refined_object_pose(keypoints, topology: str, lateral_reach: float = LATERAL_REACH,
-                        palm_depth: float = PALM_DEPTH) -> RigidTransform:
+                        palm_depth: float = PALM_DEPTH, palm_edge: float = PALM_RADIAL_EXTENT) -> RigidTransform:
     """The target of a hand (21, 3) and a topology: paper eq. 1 / the "wt" rule
     (``pose_estimation.estimate_object_pose``), moved by the topology's ``HOLD_OFFSETS_T``,
-    then ``clear_of_fingers`` (with ``lateral_reach`` and ``palm_depth``)."""
+    then ``clear_of_fingers`` (with ``lateral_reach``, ``palm_depth`` and ``palm_edge``)."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     X_WT = estimate_object_pose(keypoints, topology) @ RigidTransform(HOLD_OFFSETS_T.get(topology, np.zeros(3)))
-    return clear_of_fingers(X_WT, keypoints, topology, lateral_reach=lateral_reach, palm_depth=palm_depth)
+    return clear_of_fingers(X_WT, keypoints, topology, lateral_reach=lateral_reach, palm_depth=palm_depth,
+                            palm_edge=palm_edge)
