@@ -244,38 +244,39 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
                 "topologies": list(topologies), "recordings": recordings}
     partial = out_dir / PARTIAL_FILE
     done = _finished_jobs(partial, settings) if resume else {}
-    jobs = []  # (key, job arguments) in the order of the results
+    keys = []  # every job's key, in the order of the results
+    recorded = {}  # key -> topology, of the policy's recorded first trials
+    jobs = {}  # key -> the arguments of _run_trials, of the other trials
     for topology in topologies:
         for index in range(len(policies)):
             first = 1 if recordings and index == 0 else 0
             if first:
-                jobs.append((f"recording/{topology}", None))
+                keys.append(f"recording/{topology}")
+                recorded[keys[-1]] = topology
             for start in range(first, trials, JOB_TRIALS):
-                indices = list(range(start, min(start + JOB_TRIALS, trials)))
-                jobs.append((f"{index}/{topology}/{start}", (run_dir, which, index, topology, indices, seed,
-                                                             env_kwargs, fidelity, closing_gate)))
+                keys.append(f"{index}/{topology}/{start}")
+                jobs[keys[-1]] = (run_dir, which, index, topology, list(range(start, min(start + JOB_TRIALS, trials))),
+                                  seed, env_kwargs, fidelity, closing_gate)
 
     def finished(key: str, records: list[dict]) -> None:
         done[key] = records
         write_text_atomic(partial, json.dumps({"settings": settings, "jobs": done}))
         bar.update(len(records))
 
-    pending = [(key, job) for key, job in jobs if key not in done]
     try:
         with tqdm(total=len(topologies) * trials * len(policies), disable=not progress, desc="trials",
                   initial=sum(len(records) for records in done.values())) as bar:
             if done:
                 bar.write(f"resuming: {bar.n} trials kept from {partial}")
-            recorded = [(key, job) for key, job in pending if job is None]
-            if recorded:
+            to_record = {key: topology for key, topology in recorded.items() if key not in done}
+            if to_record:
                 from pydrake.geometry import Meshcat
 
                 meshcat = Meshcat()
-                for key, _ in recorded:
-                    topology = key.split("/")[1]
+                for key, topology in to_record.items():
                     finished(key, [record_trial(meshcat, policies[0], topology, trial_seed(seed, topology, 0), env_kwargs,
                                                 out_dir / f"recording_{topology}.html", closing_gate)])
-            pending = [(key, job) for key, job in pending if job is not None]
+            pending = [(key, job) for key, job in jobs.items() if key not in done]
             if workers == 1:
                 for key, job in pending:
                     finished(key, _run_trials(*job))
@@ -290,7 +291,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
         print(f"interrupted: {kept} finished trials kept in {partial}; run again with --resume to go on",
               file=sys.stderr)
         raise
-    records = [r for key, _ in jobs for r in done[key]]
+    records = [r for key in keys for r in done[key]]
     summary = summarize(records)
     results = {**{k: v for k, v in settings.items() if k != "recordings"}, "summary": summary,
                "sweep": sweep(records), "trials": records}
