@@ -68,6 +68,17 @@ def test_hand_computed_cases(code):
         assert np.allclose(R[:, 1], np.cross(z, x))
 
 
+def test_rp_pinches_with_index_or_middle_not_a_tucked_finger():
+    """A tucked ring tip nearer the thumb tip than the index: wc takes it, rp the index."""
+    k = hand()
+    k[K["ring_tip"]] = [0.03, 0.11, 0.03]  # 0.0224 from the thumb tip
+    ring_midpoint = 0.5 * (k[K["thumb_tip"]] + k[K["ring_tip"]])
+    assert np.allclose(estimate_object_pose(k, "wc").translation(), ring_midpoint)
+    assert np.allclose(estimate_object_pose(k, "rp").translation(), MIDPOINT_THUMB_INDEX)
+    k[K["index_tip"]] = [0.0, 0.20, 0.05]  # now the middle tip is the nearer pinching one
+    assert np.allclose(estimate_object_pose(k, "rp").translation(), 0.5 * (k[K["thumb_tip"]] + k[K["middle_tip"]]))
+
+
 def test_pose_moves_with_the_hand():
     X_WH = RigidTransform(np.array([0.3, -0.2, 1.0]))
     X_WH.set_rotation(X_WH.rotation().MakeXRotation(0.7).multiply(X_WH.rotation().MakeZRotation(-1.1)))

@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from handover_drake.grasp import TOPOLOGIES, get_topology
 from handover_drake.grasp.pose_estimation import estimate_object_pose
-from handover_drake.hand import FINGER_NAMES, KEYPOINT_INDEX
+from handover_drake.hand import KEYPOINT_INDEX
 from handover_drake.hand.schunk import (
     SCHUNK_LOWER,
     SCHUNK_UPPER,
@@ -84,12 +84,14 @@ def _distances(s):
 
 
 def _contact_part(code, p_K):
-    """The hand part that opposes the thumb: the closest fingertip's distal link, or index middle (wt)."""
-    if get_topology(code).contact != "closest_fingertip":
+    """The hand part that opposes the thumb: the distal link of the contact fingertip closest
+    to the thumb tip, or index middle (wt)."""
+    contact = get_topology(code).contact
+    if contact == ("index_pip",):
         return "index_middle"
     p_t = p_K[KEYPOINT_INDEX["thumb_tip"]]
-    finger = min(FINGER_NAMES[1:], key=lambda f: np.linalg.norm(p_K[KEYPOINT_INDEX[f"{f}_tip"]] - p_t))
-    return f"{finger}_distal"
+    tip = min(contact, key=lambda name: np.linalg.norm(p_K[KEYPOINT_INDEX[name]] - p_t))
+    return f"{tip.removesuffix('_tip')}_distal"
 
 
 def test_templates_cover_topologies_within_limits():

@@ -2,8 +2,9 @@
 
 Frame T of the object to hand over, all in the keypoints' frame W:
 
-- origin p_m = 0.5 (p_t + p_c): p_t the thumb tip; p_c the index..little tip closest to
-  p_t, or for "wt" the index PIP (the topology table's ``contact``);
+- origin p_m = 0.5 (p_t + p_c): p_t the thumb tip; p_c the one of the topology's
+  ``contact`` keypoints closest to p_t (the index..little tips; for "rp" the index and
+  middle tips; for "wt" the index PIP);
 - +z along p_e - p_s (the topology's ``axis``), normalised: the object's principal axis
   (eq. 1's line l(t) = p_m + t (p_e - p_s));
 - +x the palm normal (``preprocessing.palm_normal``: normal of the plane wrist, index MCP,
@@ -24,16 +25,12 @@ from handover_drake.grasp.validation import validate_keypoints
 from handover_drake.hand.keypoints import FINGERTIPS, KEYPOINT_INDEX, WRIST
 
 _THUMB_TIP = FINGERTIPS["thumb"]
-_FINGER_TIPS = np.array([FINGERTIPS[f] for f in ("index", "middle", "ring", "little")])
 
 
 def contact_point(keypoints: np.ndarray, topology_code: str) -> np.ndarray:
     """p_c (3,) of one hand (21, 3)."""
-    topology = get_topology(topology_code)
-    if topology.contact == "closest_fingertip":
-        tips = keypoints[_FINGER_TIPS]
-        return tips[np.argmin(np.linalg.norm(tips - keypoints[_THUMB_TIP], axis=1))]
-    return keypoints[KEYPOINT_INDEX[topology.contact]]
+    candidates = keypoints[list(get_topology(topology_code).contact_indices)]
+    return candidates[np.argmin(np.linalg.norm(candidates - keypoints[_THUMB_TIP], axis=1))]
 
 
 def object_position(keypoints, topology_code: str) -> np.ndarray:

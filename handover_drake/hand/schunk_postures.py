@@ -6,7 +6,7 @@ actuated joint angles (driver order, ``SCHUNK_ACTUATED_JOINTS``):
 - WAITING_POSTURES[code]: the open hand a receiver presents before the object arrives,
   shaped as the topology. The topology's object, placed at the target pose that the
   keypoints give (``handover_drake.grasp.pose_estimation.estimate_object_pose``), does not touch the hand, and the thumb tip
-  and the contact finger (closest index..little tip; index PIP for wt) each keep at least
+  and the contact finger (the topology's contact keypoint nearest the thumb tip) each keep at least
   1 cm from its surface.
 - CLOSED_POSTURES[code]: the same topology closed 0.3 rad past the first contact of each
   finger with the object (fingers that never reach it close fully), so that PD position
