@@ -244,19 +244,8 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
                 "topologies": list(topologies), "recordings": recordings}
     partial = out_dir / PARTIAL_FILE
     done = _finished_jobs(partial, settings) if resume else {}
-    keys = []  # every job's key, in the order of the results
-    recorded = {}  # key -> topology, of the policy's recorded first trials
-    jobs = {}  # key -> the arguments of _run_trials, of the other trials
-    for topology in topologies:
-        for index in range(len(policies)):
-            first = 1 if recordings and index == 0 else 0
-            if first:
-                keys.append(f"recording/{topology}")
-                recorded[keys[-1]] = topology
-            for start in range(first, trials, JOB_TRIALS):
-                keys.append(f"{index}/{topology}/{start}")
-                jobs[keys[-1]] = (run_dir, which, index, topology, list(range(start, min(start + JOB_TRIALS, trials))),
-                                  seed, env_kwargs, fidelity, closing_gate)
+    keys, recorded, jobs = _plan_jobs(topologies, len(policies), trials, recordings,
+                                      (run_dir, which), (seed, env_kwargs, fidelity, closing_gate))
 
     def finished(key: str, records: list[dict]) -> None:
         done[key] = records
@@ -301,6 +290,26 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
     print(format_tables(summary))
     print(f"results -> {out_dir / 'results.json'}")
     return results
+
+
+def _plan_jobs(topologies, num_policies: int, trials: int, recordings: bool, policy_args: tuple,
+               trial_args: tuple) -> tuple[list[str], dict, dict]:
+    """The evaluation's jobs: every key in the order of the results; key -> topology of the
+    policy's recorded first trials (with ``recordings``); key -> the arguments of
+    ``_run_trials`` (``policy_args``, the policy's index, the topology, at most
+    ``JOB_TRIALS`` trial indices, ``trial_args``) of the other trials."""
+    keys, recorded, jobs = [], {}, {}
+    for topology in topologies:
+        for index in range(num_policies):
+            first = 1 if recordings and index == 0 else 0
+            if first:
+                keys.append(f"recording/{topology}")
+                recorded[keys[-1]] = topology
+            for start in range(first, trials, JOB_TRIALS):
+                keys.append(f"{index}/{topology}/{start}")
+                indices = list(range(start, min(start + JOB_TRIALS, trials)))
+                jobs[keys[-1]] = (*policy_args, index, topology, indices, *trial_args)
+    return keys, recorded, jobs
 
 
 def _run_job(keyed_job: tuple) -> tuple[str, list[dict]]:
