@@ -3,7 +3,7 @@
 Eq. 1 puts the object's centre midway between the thumb tip and the contact finger. A
 receiver whose hand is flexed more than its object needs leaves no room there: the
 object, placed exactly at the target, cuts into the fingers or the palm
-(``benchmarks/target_clearance.py``: 8.5 % of the evaluation's receivers), and no
+(``benchmarks/target_clearance.py``: 6.7 % of the evaluation's receivers), and no
 controller hands it over without touching the hand. The refinement sees the hand as the
 keypoints give it, nothing else: capsules of radius ``FINGER_RADIUS`` around every bone
 (``hand.keypoints.BONES``: wrist to each finger base, then along each finger; the
