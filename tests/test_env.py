@@ -214,15 +214,15 @@ def test_kinematic_arm_lags_as_the_dynamic_one():
 
 
 def test_a_receiver_with_no_room_for_the_object_can_be_redrawn():
-    every_draw = HandoverEnv(topologies=("rp",))
-    default = HandoverEnv(topologies=("rp",), receiver_clearance=0.0)
+    every_draw = HandoverEnv(topologies=("wh",))
+    default = HandoverEnv(topologies=("wh",), receiver_clearance=0.0)
     touching = []
-    for seed in range(40):
+    for seed in range(1065, 1090):  # among the evaluation's wh receivers (evaluate.trial_seed)
         every_draw.reset(seed=seed)
         if every_draw.backend.object_clearance(every_draw.backend.X_WT) <= 0.0:
             touching.append(seed)
-    assert touching  # the pen touches the thumb in about 3 % of the receivers (benchmarks/target_clearance.py)
-    for seed in touching[:3]:
+    assert touching  # the cylinder touches the fingers in 2 % of them (benchmarks/target_clearance.py)
+    for seed in touching:
         default.reset(seed=seed)
         assert default.backend.object_clearance(default.backend.X_WT) > 0.0
 
