@@ -265,7 +265,8 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
                 for key, topology in to_record.items():
                     finished(key, [record_trial(meshcat, policies[0], topology, trial_seed(seed, topology, 0), env_kwargs,
                                                 out_dir / f"recording_{topology}.html", closing_gate)])
-            pending = [(key, job) for key, job in jobs.items() if key not in done]
+            # the policy's jobs before the baseline's: an interrupted evaluation has the policy's figures first
+            pending = sorted(((key, job) for key, job in jobs.items() if key not in done), key=lambda keyed: keyed[1][2])
             if workers == 1:
                 for key, job in pending:
                     finished(key, _run_trials(*job))
