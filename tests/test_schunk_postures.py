@@ -11,8 +11,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from handover_drake.grasp import TOPOLOGIES, get_topology
-from handover_drake.grasp.pose_estimation import estimate_object_pose
-from handover_drake.hand import KEYPOINT_INDEX
+from handover_drake.grasp.pose_estimation import contact_index, estimate_object_pose
+from handover_drake.hand import KEYPOINT_NAMES
 from handover_drake.hand.schunk import (
     SCHUNK_LOWER,
     SCHUNK_UPPER,
@@ -86,12 +86,9 @@ def _distances(s):
 def _contact_part(code, p_K):
     """The hand part that opposes the thumb: the distal link of the contact fingertip closest
     to the thumb tip, or index middle (wt)."""
-    contact = get_topology(code).contact
-    if contact == ("index_pip",):
+    if get_topology(code).contact == ("index_pip",):
         return "index_middle"
-    p_t = p_K[KEYPOINT_INDEX["thumb_tip"]]
-    tip = min(contact, key=lambda name: np.linalg.norm(p_K[KEYPOINT_INDEX[name]] - p_t))
-    return f"{tip.removesuffix('_tip')}_distal"
+    return f"{KEYPOINT_NAMES[contact_index(p_K, code)].removesuffix('_tip')}_distal"
 
 
 def test_templates_cover_topologies_within_limits():

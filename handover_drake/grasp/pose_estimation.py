@@ -27,10 +27,16 @@ from handover_drake.hand.keypoints import FINGERTIPS, KEYPOINT_INDEX, WRIST
 _THUMB_TIP = FINGERTIPS["thumb"]
 
 
+def contact_index(keypoints: np.ndarray, topology_code: str) -> int:
+    """The keypoint index of p_c in one hand (21, 3): the topology's contact keypoint
+    nearest the thumb tip."""
+    candidates = get_topology(topology_code).contact_indices
+    return candidates[int(np.argmin(np.linalg.norm(keypoints[list(candidates)] - keypoints[_THUMB_TIP], axis=1)))]
+
+
 def contact_point(keypoints: np.ndarray, topology_code: str) -> np.ndarray:
     """p_c (3,) of one hand (21, 3)."""
-    candidates = keypoints[list(get_topology(topology_code).contact_indices)]
-    return candidates[np.argmin(np.linalg.norm(candidates - keypoints[_THUMB_TIP], axis=1))]
+    return keypoints[contact_index(keypoints, topology_code)]
 
 
 def object_position(keypoints, topology_code: str) -> np.ndarray:

@@ -26,9 +26,9 @@ AXIS_HALF_LENGTH_M = 0.06
 
 def key_point_indices(keypoints: np.ndarray, topology_code: str) -> dict[str, int]:
     """Keypoint indices of p_t, p_c, p_s, p_e for ``topology_code`` (DESIGN.md §5)."""
-    from handover_drake.grasp.pose_estimation import contact_point
+    from handover_drake.grasp.pose_estimation import contact_index
 
-    contact = int(np.argmin(np.linalg.norm(keypoints - contact_point(keypoints, topology_code), axis=1)))
+    contact = contact_index(keypoints, topology_code)
     start, end = get_topology(topology_code).axis_indices
     return {"p_t": FINGERTIPS["thumb"], "p_c": contact, "p_s": start, "p_e": end}
 
