@@ -15,12 +15,16 @@ from handover_drake.grasp.target_refinement import (
     PALM_EDGE_DEPTH,
     PALM_EDGE_LENGTH,
     PALM_RADIAL_EXTENT,
+    SEAT_GAPS,
+    SEAT_MARGIN,
     STEP,
     clear_of_fingers,
     keypoint_clearance,
     object_sdf,
     palm_edge_points,
+    palm_gap,
     refined_object_pose,
+    seat_in_palm,
 )
 from handover_drake.hand.keypoints import KEYPOINT_INDEX
 
@@ -147,3 +151,45 @@ def test_the_rc_target_moves_by_its_hold_offset_before_the_clearance():
     assert "wc" not in HOLD_OFFSETS_T
     assert refined_object_pose(keypoints, "wc").IsExactlyEqualTo(
         clear_of_fingers(estimate_object_pose(keypoints, "wc"), keypoints, "wc"))
+
+
+def test_a_wrap_far_in_front_of_the_palm_is_seated_at_its_gap():
+    keypoints = _palm_in_plane_x_minus_60mm()  # the palm's surface at x = -60 + 44.5 mm
+    X_WT = RigidTransform([0.04, 0.0, 0.0])  # the bar (radius 15 mm, along z) 40.5 mm in front of it
+    assert palm_gap(X_WT, keypoints, "handle_bar") == pytest.approx(0.0405, abs=0.0005)
+    X_seated = seat_in_palm(X_WT, keypoints, "wp", gap=0.012)
+    assert 0.012 <= palm_gap(X_seated, keypoints, "handle_bar") < 0.012 + STEP  # on the grid of STEP
+    np.testing.assert_allclose(X_seated.translation()[1:], 0.0, atol=1e-12)  # straight in: the palm is flat
+    np.testing.assert_array_equal(X_seated.rotation().matrix(), X_WT.rotation().matrix())
+    assert keypoint_clearance(X_seated, keypoints, "handle_bar") >= SEAT_MARGIN
+    near = RigidTransform([0.005, 0.0, 0.0])  # 5.5 mm from the palm: already seated
+    assert seat_in_palm(near, keypoints, "wp", gap=0.012).IsExactlyEqualTo(near)
+
+
+def test_a_finger_between_the_object_and_the_palm_keeps_it_where_it_is():
+    keypoints = _palm_in_plane_x_minus_60mm()
+    # The ring finger's last two bones lie across the way in, along y, 25.5 mm behind the
+    # bar's axis (1 mm clear), longer than the sideways reach.
+    for name, y in (("ring_pip", -0.1), ("ring_dip", 0.0), ("ring_tip", 0.1)):
+        keypoints[KEYPOINT_INDEX[name]] = [0.0145, y, 0.0]
+    X_WT = RigidTransform([0.04, 0.0, 0.0])
+    assert keypoint_clearance(X_WT, keypoints, "handle_bar") == pytest.approx(0.001, abs=0.0005)
+    assert seat_in_palm(X_WT, keypoints, "wp", gap=0.012).IsExactlyEqualTo(X_WT)
+
+
+def test_the_wp_target_is_seated_and_the_wh_target_is_not():
+    assert set(SEAT_GAPS) == {"wp"}
+    env = HandoverEnv(fidelity="kinematic", topologies=("wp",))
+    env.reset(seed=trial_seed(0, "wp", 1))  # an evaluation receiver whose bar, 30 mm out, fell unseated
+    backend = env.backend
+    keypoints = backend.station.receiver_keypoints(backend.station_context)
+    unseated = clear_of_fingers(estimate_object_pose(keypoints, "wp") @ RigidTransform(HOLD_OFFSETS_T["wp"]),
+                                keypoints, "wp")
+    assert palm_gap(unseated, keypoints, "handle_bar") > 0.025
+    assert backend.X_WT.IsExactlyEqualTo(seat_in_palm(unseated, keypoints, "wp", SEAT_GAPS["wp"]))
+    assert SEAT_GAPS["wp"] <= palm_gap(backend.X_WT, keypoints, "handle_bar") < SEAT_GAPS["wp"] + STEP
+    assert backend.object_clearance(backend.X_WT) > 0.0  # clear of the SVH itself
+    wh = HandoverEnv(fidelity="kinematic", topologies=("wh",))
+    wh.reset(seed=trial_seed(0, "wh", 0))
+    keypoints = wh.backend.station.receiver_keypoints(wh.backend.station_context)
+    assert wh.backend.X_WT.IsExactlyEqualTo(clear_of_fingers(estimate_object_pose(keypoints, "wh"), keypoints, "wh"))

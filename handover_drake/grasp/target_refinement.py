@@ -26,9 +26,22 @@ on the validation receivers whose targets the reach changes, held 13 of 32 with 
 back alone, 25 of 32 with the sideways moves (``benchmarks/closing_tolerance.py
 --receivers 100 --offsets 0 3 --lateral-reach 0 8``).
 
+A power wrap holds its object against the palm, and eq. 1's point (midway between two
+open fingertips) can lie far in front of it: the closing hand then squeezes the object at
+its fingertips and lets it slide or fall. ``seat_in_palm`` moves the target of a topology
+in ``SEAT_GAPS`` toward the palm (forward along the approach by at most ``SEAT_DEPTH``,
+across it by at most ``lateral_reach``) to the candidate nearest the palm, but no nearer
+than the topology's gap, that clears the hand model by ``SEAT_MARGIN``; a target already
+that near is left as it is. wp: every one of the 10 drops of run v18's dynamic evaluation
+(100 receivers) had the bar more than 20 mm from the keypoints' palm (the held ones: median
+18 mm); seated at 12 mm, 9 of those 10 receivers held (the tenth's closing fingers never reach
+the bar). wh is not seated: its drops are receivers whose ring or middle fingertip curls
+into the cylinder at eq. 1's point, so that no seat clears the fingers.
+
 ``refined_object_pose`` first moves the eq. 1 pose by the topology's ``HOLD_OFFSETS_T``
 (where the closing hand holds the object better, measured by the closing check on
-receivers outside the evaluation's seeds), then applies ``clear_of_fingers``.
+receivers outside the evaluation's seeds), then applies ``clear_of_fingers``, then
+``seat_in_palm``.
 """
 
 from __future__ import annotations
@@ -92,6 +105,11 @@ HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.
                                                          "wt": (0.0034142, 0.0014142, 0.0),
                                                          "wp": (-0.002, 0.0, 0.0),
                                                          "rp": (-0.002, 0.0, 0.0)}
+# The gap (m) between a wrap grasp's object and the keypoints' palm (``palm_points``) that
+# ``seat_in_palm`` moves the target to (module docstring).
+SEAT_GAPS: dict[str, float] = {"wp": 0.012}
+SEAT_DEPTH = 0.03  # m: how far forward along the approach a target may be seated
+SEAT_MARGIN = 0.001  # m: the clearance to the hand model a seated target keeps
 _POINTS_PER_BONE = 8
 _CHUNK = 512  # candidate shifts evaluated at once
 _THUMB_TIP = FINGERTIPS["thumb"]
@@ -106,8 +124,10 @@ def _shape_sdf(shape):
         radius, half_length = shape.radius(), 0.5 * shape.length()
 
         def cylinder(p):
-            d = np.column_stack([np.linalg.norm(p[:, :2], axis=1) - radius, np.abs(p[:, 2]) - half_length])
-            return np.minimum(d.max(axis=1), 0.0) + np.linalg.norm(np.maximum(d, 0.0), axis=1)
+            radial = np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2) - radius
+            axial = np.abs(p[:, 2]) - half_length
+            outside = np.sqrt(np.maximum(radial, 0.0) ** 2 + np.maximum(axial, 0.0) ** 2)
+            return np.minimum(np.maximum(radial, axial), 0.0) + outside
         return cylinder
     if isinstance(shape, Box):
         half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
@@ -256,12 +276,53 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: flo
     return X_WT @ RigidTransform(best)
 
 
+def palm_gap(X_WO: RigidTransform, keypoints, object_name: str, palm_depth: float = PALM_DEPTH) -> float:
+    """The distance (m) between the object at X_WO and the keypoints' palm (``palm_points``,
+    balls of FINGER_RADIUS); negative where they overlap."""
+    palm = palm_points(np.asarray(keypoints, dtype=float).reshape(21, 3), palm_depth)
+    return _clearance(X_WO, palm, np.full(len(palm), FINGER_RADIUS), object_sdf(object_name))
+
+
+def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str, gap: float, margin: float = SEAT_MARGIN,
+                 depth: float = SEAT_DEPTH, lateral_reach: float = LATERAL_REACH, palm_depth: float = PALM_DEPTH,
+                 palm_edge: float = PALM_RADIAL_EXTENT) -> RigidTransform:
+    """X_WT moved toward the palm (forward along the approach by at most ``depth``, across
+    it by at most ``lateral_reach``, m) to the candidate whose ``palm_gap`` is the smallest
+    (to ``STEP``; the nearest such move) not below ``gap``, among those that clear the hand
+    model by ``margin``; X_WT itself where its palm gap is at most ``gap`` or no candidate
+    is nearer the palm. See the module docstring."""
+    keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
+    object_name = get_topology(topology).object_name
+    now = palm_gap(X_WT, keypoints, object_name, palm_depth)
+    if now <= gap:
+        return X_WT
+    sdf, palm = object_sdf(object_name), palm_points(keypoints, palm_depth)
+    p_WP, radii = hand_model(keypoints, palm_depth, palm_edge)
+    shifts = _shifts(tuple(-approach_direction(object_name)), depth, lateral_reach)
+    X_TW = X_WT.inverse()
+    p_TP, p_TPalm = X_TW.multiply(p_WP.T).T, X_TW.multiply(palm.T).T
+    gaps = _clearances(p_TPalm[None] - shifts[:, None], np.full(len(palm), FINGER_RADIUS), sdf)
+    nearer = np.flatnonzero((gaps >= gap) & (gaps < now))
+    levels = np.round(gaps[nearer] / STEP)
+    for level in np.unique(levels):  # nearest the palm first; the hand's clearance only where needed
+        at = nearer[levels == level]  # in the order of ``shifts``: the nearest move first
+        clear = _clearances(p_TP[None] - shifts[at][:, None], radii, sdf) >= margin
+        if clear.any():
+            return X_WT @ RigidTransform(shifts[at[np.argmax(clear)]])
+    return X_WT
+
+
 def refined_object_pose(keypoints, topology: str, lateral_reach: float = LATERAL_REACH,
                         palm_depth: float = PALM_DEPTH, palm_edge: float = PALM_RADIAL_EXTENT) -> RigidTransform:
     """The target of a hand (21, 3) and a topology: paper eq. 1 / the "wt" rule
     (``pose_estimation.estimate_object_pose``), moved by the topology's ``HOLD_OFFSETS_T``,
-    then ``clear_of_fingers`` (with ``lateral_reach``, ``palm_depth`` and ``palm_edge``)."""
+    then ``clear_of_fingers`` (with ``lateral_reach``, ``palm_depth`` and ``palm_edge``),
+    then, for a topology in ``SEAT_GAPS``, ``seat_in_palm``."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     X_WT = estimate_object_pose(keypoints, topology) @ RigidTransform(HOLD_OFFSETS_T.get(topology, np.zeros(3)))
-    return clear_of_fingers(X_WT, keypoints, topology, lateral_reach=lateral_reach, palm_depth=palm_depth,
+    X_WT = clear_of_fingers(X_WT, keypoints, topology, lateral_reach=lateral_reach, palm_depth=palm_depth,
                             palm_edge=palm_edge)
+    if topology not in SEAT_GAPS:
+        return X_WT
+    return seat_in_palm(X_WT, keypoints, topology, SEAT_GAPS[topology], lateral_reach=lateral_reach,
+                        palm_depth=palm_depth, palm_edge=palm_edge)
