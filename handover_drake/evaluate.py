@@ -42,6 +42,7 @@ import sys
 import time
 from collections import Counter
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -195,6 +196,20 @@ def record_trial(meshcat, policy, topology: str, seed: int, env_kwargs: dict, pa
     return record
 
 
+class TrialJob(NamedTuple):
+    """The arguments of ``_run_trials``: one job of an evaluation (what a worker runs)."""
+
+    run_dir: Path
+    which: str
+    policy_index: int
+    topology: str
+    indices: list[int]
+    seed: int
+    env_kwargs: dict
+    fidelity: str
+    closing_gate: float
+
+
 def _policies(run_dir: Path, which: str) -> list:
     return [load_trained_policy(run_dir, which), ScriptedServo()]
 
@@ -266,7 +281,8 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
                     finished(key, [record_trial(meshcat, policies[0], topology, trial_seed(seed, topology, 0), env_kwargs,
                                                 out_dir / f"recording_{topology}.html", closing_gate)])
             # the policy's jobs before the baseline's: an interrupted evaluation has the policy's figures first
-            pending = sorted(((key, job) for key, job in jobs.items() if key not in done), key=lambda keyed: keyed[1][2])
+            pending = sorted(((key, job) for key, job in jobs.items() if key not in done),
+                             key=lambda keyed: keyed[1].policy_index)
             if workers == 1:
                 for key, job in pending:
                     finished(key, _run_trials(*job))
@@ -297,7 +313,7 @@ def _plan_jobs(topologies, num_policies: int, trials: int, recordings: bool, pol
                trial_args: tuple) -> tuple[list[str], dict, dict]:
     """The evaluation's jobs: every key in the order of the results; key -> topology of the
     policy's recorded first trials (with ``recordings``); key -> the arguments of
-    ``_run_trials`` (``policy_args``, the policy's index, the topology, at most
+    ``_run_trials`` (a TrialJob: ``policy_args``, the policy's index, the topology, at most
     ``JOB_TRIALS`` trial indices, ``trial_args``) of the other trials."""
     keys, recorded, jobs = [], {}, {}
     for topology in topologies:
@@ -309,7 +325,7 @@ def _plan_jobs(topologies, num_policies: int, trials: int, recordings: bool, pol
             for start in range(first, trials, JOB_TRIALS):
                 keys.append(f"{index}/{topology}/{start}")
                 indices = list(range(start, min(start + JOB_TRIALS, trials)))
-                jobs[keys[-1]] = (*policy_args, index, topology, indices, *trial_args)
+                jobs[keys[-1]] = TrialJob(*policy_args, index, topology, indices, *trial_args)
     return keys, recorded, jobs
 
 

@@ -114,6 +114,7 @@ def test_an_interrupted_evaluation_resumes_where_it_stopped(tiny_run, tmp_path, 
         evaluate_main([*arguments, "--out", str(out)])
     assert not (out / "results.json").exists()
     assert len(json.loads((out / evaluation.PARTIAL_FILE).read_text())["jobs"]) == 3
+    assert [job[2] for job in calls] == [0, 0, 0]  # the policy's jobs (index 0) run before the baseline's
     with pytest.raises(ValueError, match=r"other settings \(seed\)"):
         evaluate_main([*arguments, "--out", str(out), "--seed", "1", "--resume"])
     calls.clear()
