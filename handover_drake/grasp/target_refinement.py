@@ -35,8 +35,9 @@ than the topology's gap, that clears the hand model by ``SEAT_MARGIN``; a target
 that near is left as it is. wp: every one of the 10 drops of run v18's dynamic evaluation
 (100 receivers) had the bar more than 20 mm from the keypoints' palm (the held ones: median
 18 mm); seated at 12 mm, 9 of those 10 receivers held (the tenth's closing fingers never reach
-the bar). wh is not seated: its drops are receivers whose ring or middle fingertip curls
-into the cylinder at eq. 1's point, so that no seat clears the fingers.
+the bar). wh is not seated: its 8 drops are receivers whose ring or middle fingertip curls
+into the cylinder at eq. 1's point; for 6 of them no move within 20 mm sideways clears the
+fingers nearer the palm (the other 2 only 20 mm along the cylinder's axis).
 
 ``refined_object_pose`` first moves the eq. 1 pose by the topology's ``HOLD_OFFSETS_T``
 (where the closing hand holds the object better, measured by the closing check on
