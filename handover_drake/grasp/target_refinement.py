@@ -294,15 +294,16 @@ def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str, gap: float, mar
     is nearer the palm. See the module docstring."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     object_name = get_topology(topology).object_name
-    now = palm_gap(X_WT, keypoints, object_name, palm_depth)
+    sdf, palm = object_sdf(object_name), palm_points(keypoints, palm_depth)
+    palm_radii = np.full(len(palm), FINGER_RADIUS)
+    now = _clearance(X_WT, palm, palm_radii, sdf)  # palm_gap, on the palm points built once
     if now <= gap:
         return X_WT
-    sdf, palm = object_sdf(object_name), palm_points(keypoints, palm_depth)
     p_WP, radii = hand_model(keypoints, palm_depth, palm_edge)
     shifts = _shifts(tuple(-approach_direction(object_name)), depth, lateral_reach)
     X_TW = X_WT.inverse()
     p_TP, p_TPalm = X_TW.multiply(p_WP.T).T, X_TW.multiply(palm.T).T
-    gaps = _clearances(p_TPalm[None] - shifts[:, None], np.full(len(palm), FINGER_RADIUS), sdf)
+    gaps = _clearances(p_TPalm[None] - shifts[:, None], palm_radii, sdf)
     nearer = np.flatnonzero((gaps >= gap) & (gaps < now))
     levels = np.round(gaps[nearer] / STEP)
     for level in np.unique(levels):  # nearest the palm first; the hand's clearance only where needed
