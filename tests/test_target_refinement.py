@@ -6,6 +6,7 @@ from pydrake.math import RigidTransform
 
 from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.grasp.pose_estimation import estimate_object_pose
+from handover_drake.grasp.preprocessing import palm_normal
 from handover_drake.evaluate import trial_seed
 from handover_drake.grasp.target_refinement import (
     EDGE_RADIUS,
@@ -17,7 +18,9 @@ from handover_drake.grasp.target_refinement import (
     PALM_RADIAL_EXTENT,
     SEAT_GAPS,
     SEAT_MARGIN,
+    SEAT_TILTS,
     STEP,
+    TILT_STEP,
     clear_of_fingers,
     keypoint_clearance,
     object_sdf,
@@ -177,8 +180,7 @@ def test_a_finger_between_the_object_and_the_palm_keeps_it_where_it_is():
     assert seat_in_palm(X_WT, keypoints, "wp", gap=0.012).IsExactlyEqualTo(X_WT)
 
 
-def test_the_wp_target_is_seated_and_the_wh_target_is_not():
-    assert set(SEAT_GAPS) == {"wp"}
+def test_the_wp_target_is_seated_and_a_wh_target_near_the_palm_is_not():
     env = HandoverEnv(fidelity="kinematic", topologies=("wp",))
     env.reset(seed=trial_seed(0, "wp", 1))  # an evaluation receiver whose bar, 30 mm out, fell unseated
     backend = env.backend
@@ -190,6 +192,25 @@ def test_the_wp_target_is_seated_and_the_wh_target_is_not():
     assert SEAT_GAPS["wp"] <= palm_gap(backend.X_WT, keypoints, "handle_bar") < SEAT_GAPS["wp"] + STEP
     assert backend.object_clearance(backend.X_WT) > 0.0  # clear of the SVH itself
     wh = HandoverEnv(fidelity="kinematic", topologies=("wh",))
-    wh.reset(seed=trial_seed(0, "wh", 0))
+    wh.reset(seed=trial_seed(0, "wh", 0))  # 13.6 mm from the palm, nearer than wh's gap
     keypoints = wh.backend.station.receiver_keypoints(wh.backend.station_context)
     assert wh.backend.X_WT.IsExactlyEqualTo(clear_of_fingers(estimate_object_pose(keypoints, "wh"), keypoints, "wh"))
+
+
+def test_a_wh_target_blocked_by_a_curled_fingertip_turns_the_least_that_seats_it():
+    env = HandoverEnv(fidelity="kinematic", topologies=("wh",))
+    env.reset(seed=trial_seed(0, "wh", 79))  # an evaluation receiver whose cylinder, 28 mm out, fell
+    backend = env.backend
+    keypoints = backend.station.receiver_keypoints(backend.station_context)
+    unseated = clear_of_fingers(estimate_object_pose(keypoints, "wh"), keypoints, "wh")
+    gap = SEAT_GAPS["wh"]
+    assert palm_gap(seat_in_palm(unseated, keypoints, "wh", gap), keypoints, "large_cylinder") > 0.02  # no turn
+    assert backend.X_WT.IsExactlyEqualTo(seat_in_palm(unseated, keypoints, "wh", gap, max_tilt=SEAT_TILTS["wh"]))
+    assert gap <= palm_gap(backend.X_WT, keypoints, "large_cylinder") < gap + STEP
+    turn = (backend.X_WT.rotation() @ unseated.rotation().inverse()).ToAngleAxis()
+    assert abs(abs(turn.axis() @ palm_normal(keypoints)) - 1.0) < 1e-9  # about the palm normal
+    assert turn.angle() == pytest.approx(np.deg2rad(20.0), abs=1e-9)  # a whole number of TILT_STEPs
+    smaller = seat_in_palm(unseated, keypoints, "wh", gap, max_tilt=turn.angle() - TILT_STEP)
+    assert palm_gap(smaller, keypoints, "large_cylinder") >= gap + STEP  # no smaller turn reaches the gap
+    assert keypoint_clearance(backend.X_WT, keypoints, "large_cylinder") >= SEAT_MARGIN
+    assert backend.object_clearance(backend.X_WT) > 0.0  # clear of the SVH itself

@@ -35,9 +35,14 @@ than the topology's gap, that clears the hand model by ``SEAT_MARGIN``; a target
 that near is left as it is. wp: every one of the 10 drops of run v18's dynamic evaluation
 (100 receivers) had the bar more than 20 mm from the keypoints' palm (the held ones: median
 18 mm); seated at 12 mm, 9 of those 10 receivers held (the tenth's closing fingers never reach
-the bar). wh is not seated: its 8 drops are receivers whose ring or middle fingertip curls
-into the cylinder at eq. 1's point; for 6 of them no move within 20 mm sideways clears the
-fingers nearer the palm (the other 2 only 20 mm along the cylinder's axis).
+the bar). wh: its 8 drops were receivers whose ring or middle fingertip curls into the
+cylinder at eq. 1's point, the cylinder 20.6 to 27.9 mm from the palm after the clearance
+step (every held one nearer than 20.5 mm), and for 6 of them no move within 20 mm sideways
+cleared the fingers nearer the palm. Turned about the palm normal by 5 to 20 degrees (a
+diagonal power grasp, as a person holds a bar), the cylinder passes the curled fingertip
+and seats at its 15 mm gap: ``SEAT_TILTS`` gives the largest turn, tried in steps of
+``TILT_STEP``, the smallest turn that reaches the gap first (v18, dynamic, the 8 dropped
+receivers: 7 held).
 
 ``refined_object_pose`` first moves the eq. 1 pose by the topology's ``HOLD_OFFSETS_T``
 (where the closing hand holds the object better, measured by the closing check on
@@ -50,8 +55,9 @@ from __future__ import annotations
 from functools import cache
 
 import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.geometry import Box, Cylinder, SceneGraph, Sphere
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
@@ -108,8 +114,12 @@ HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.
                                                          "rp": (-0.002, 0.0, 0.0)}
 # The gap (m) between a wrap grasp's object and the keypoints' palm (``palm_points``) that
 # ``seat_in_palm`` moves the target to (module docstring).
-SEAT_GAPS: dict[str, float] = {"wp": 0.012}
+SEAT_GAPS: dict[str, float] = {"wp": 0.012, "wh": 0.015}
 SEAT_DEPTH = 0.03  # m: how far forward along the approach a target may be seated
+# The largest turn (rad) about the palm normal by which ``seat_in_palm`` may seat a target
+# (module docstring), and its step.
+SEAT_TILTS: dict[str, float] = {"wh": np.deg2rad(30.0)}
+TILT_STEP = np.deg2rad(5.0)
 SEAT_MARGIN = 0.001  # m: the clearance to the hand model a seated target keeps
 _POINTS_PER_BONE = 8
 _CHUNK = 512  # candidate shifts evaluated at once
@@ -285,13 +295,16 @@ def palm_gap(X_WO: RigidTransform, keypoints, object_name: str, palm_depth: floa
 
 
 def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str, gap: float, margin: float = SEAT_MARGIN,
-                 depth: float = SEAT_DEPTH, lateral_reach: float = LATERAL_REACH, palm_depth: float = PALM_DEPTH,
-                 palm_edge: float = PALM_RADIAL_EXTENT) -> RigidTransform:
+                 depth: float = SEAT_DEPTH, lateral_reach: float = LATERAL_REACH, max_tilt: float = 0.0,
+                 palm_depth: float = PALM_DEPTH, palm_edge: float = PALM_RADIAL_EXTENT) -> RigidTransform:
     """X_WT moved toward the palm (forward along the approach by at most ``depth``, across
     it by at most ``lateral_reach``, m) to the candidate whose ``palm_gap`` is the smallest
     (to ``STEP``; the nearest such move) not below ``gap``, among those that clear the hand
     model by ``margin``; X_WT itself where its palm gap is at most ``gap`` or no candidate
-    is nearer the palm. See the module docstring."""
+    is nearer the palm. With ``max_tilt`` (rad) the target may also turn about the palm
+    normal (through its origin) by up to that, in steps of ``TILT_STEP``: the smallest turn
+    whose seat reaches ``gap`` (to ``STEP``), else the turn whose seat comes nearest the
+    palm (no turn on a tie). See the module docstring."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     object_name = get_topology(topology).object_name
     sdf, palm = object_sdf(object_name), palm_points(keypoints, palm_depth)
@@ -299,19 +312,47 @@ def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str, gap: float, mar
     now = _clearance(X_WT, palm, palm_radii, sdf)  # palm_gap, on the palm points built once
     if now <= gap:
         return X_WT
-    p_WP, radii = hand_model(keypoints, palm_depth, palm_edge)
+    hand = hand_model(keypoints, palm_depth, palm_edge)
     shifts = _shifts(tuple(-approach_direction(object_name)), depth, lateral_reach)
+    normal = palm_normal(keypoints)
+    best = None  # (seated pose, its gap in STEPs)
+    for tilt in _tilts(max_tilt):
+        X_WTilted = RigidTransform(RotationMatrix(AngleAxis(tilt, normal)) @ X_WT.rotation(), X_WT.translation())
+        seat = _nearest_seat(X_WTilted, hand, (palm, palm_radii), sdf, shifts, gap, margin)
+        if seat is None:
+            continue
+        X_WS, seat_gap = seat
+        if seat_gap < gap + STEP:
+            return X_WS
+        if best is None or round(seat_gap / STEP) < best[1]:
+            best = (X_WS, round(seat_gap / STEP))
+    return X_WT if best is None else best[0]
+
+
+def _tilts(max_tilt: float) -> np.ndarray:
+    """0, then +-TILT_STEP, +-2 TILT_STEP, ... up to ``max_tilt`` (rad): the smallest turns first."""
+    steps = np.arange(TILT_STEP, max_tilt + 1e-9, TILT_STEP)
+    return np.concatenate([[0.0], np.column_stack([steps, -steps]).ravel()])
+
+
+def _nearest_seat(X_WT: RigidTransform, hand, palm, sdf, shifts: np.ndarray, gap: float,
+                  margin: float) -> tuple[RigidTransform, float] | None:
+    """(X_WT moved by the shift whose palm gap is the smallest not below ``gap`` and nearer
+    than X_WT's, among those clearing ``hand`` (points, radii) by ``margin``; its gap), or
+    None when no shift comes nearer the palm."""
+    (p_WP, radii), (p_WPalm, palm_radii) = hand, palm
     X_TW = X_WT.inverse()
-    p_TP, p_TPalm = X_TW.multiply(p_WP.T).T, X_TW.multiply(palm.T).T
+    p_TP, p_TPalm = X_TW.multiply(p_WP.T).T, X_TW.multiply(p_WPalm.T).T
     gaps = _clearances(p_TPalm[None] - shifts[:, None], palm_radii, sdf)
-    nearer = np.flatnonzero((gaps >= gap) & (gaps < now))
+    nearer = np.flatnonzero((gaps >= gap) & (gaps < gaps[0]))  # shifts[0] is no move
     levels = np.round(gaps[nearer] / STEP)
     for level in np.unique(levels):  # nearest the palm first; the hand's clearance only where needed
         at = nearer[levels == level]  # in the order of ``shifts``: the nearest move first
         clear = _clearances(p_TP[None] - shifts[at][:, None], radii, sdf) >= margin
         if clear.any():
-            return X_WT @ RigidTransform(shifts[at[np.argmax(clear)]])
-    return X_WT
+            k = at[np.argmax(clear)]
+            return X_WT @ RigidTransform(shifts[k]), float(gaps[k])
+    return None
 
 
 def refined_object_pose(keypoints, topology: str, lateral_reach: float = LATERAL_REACH,
@@ -319,7 +360,7 @@ def refined_object_pose(keypoints, topology: str, lateral_reach: float = LATERAL
     """The target of a hand (21, 3) and a topology: paper eq. 1 / the "wt" rule
     (``pose_estimation.estimate_object_pose``), moved by the topology's ``HOLD_OFFSETS_T``,
     then ``clear_of_fingers`` (with ``lateral_reach``, ``palm_depth`` and ``palm_edge``),
-    then, for a topology in ``SEAT_GAPS``, ``seat_in_palm``."""
+    then, for a topology in ``SEAT_GAPS``, ``seat_in_palm`` (turning by up to its ``SEAT_TILTS``)."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     X_WT = estimate_object_pose(keypoints, topology) @ RigidTransform(HOLD_OFFSETS_T.get(topology, np.zeros(3)))
     X_WT = clear_of_fingers(X_WT, keypoints, topology, lateral_reach=lateral_reach, palm_depth=palm_depth,
@@ -327,4 +368,4 @@ def refined_object_pose(keypoints, topology: str, lateral_reach: float = LATERAL
     if topology not in SEAT_GAPS:
         return X_WT
     return seat_in_palm(X_WT, keypoints, topology, SEAT_GAPS[topology], lateral_reach=lateral_reach,
-                        palm_depth=palm_depth, palm_edge=palm_edge)
+                        max_tilt=SEAT_TILTS.get(topology, 0.0), palm_depth=palm_depth, palm_edge=palm_edge)
