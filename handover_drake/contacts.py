@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydrake.geometry import SceneGraphInspector
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role, SceneGraph, SceneGraphInspector
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 
@@ -39,6 +39,25 @@ def pair_between(pair, geometries_a: set, geometries_b: set) -> bool:
     """Whether a SceneGraph query's geometry pair (``id_A``, ``id_B``) joins the two sets."""
     return ((pair.id_A in geometries_a and pair.id_B in geometries_b)
             or (pair.id_B in geometries_a and pair.id_A in geometries_b))
+
+
+def query_only_pairs_between(scene_graph: SceneGraph, scene_graph_context, geometries_a: set,
+                             geometries_b: set) -> None:
+    """Filters out of ``scene_graph_context``'s proximity queries every pair of collision
+    geometries but those joining the two (disjoint) sets, which keep their own filtering;
+    the SceneGraph's model and its other contexts are left as they were.
+
+    A query then reports exactly the pairs between the sets that it reported before, and
+    skips the narrow phase of the others (e.g. ``ComputePointPairPenetration``'s pairs
+    that ``pair_between`` would drop). Only exclusions are declared, because an allowed
+    pair would lift the filters that the plant declares (bodies welded together)."""
+    everything = set(scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity))
+    rest = everything - geometries_a - geometries_b
+    scene_graph.collision_filter_manager(scene_graph_context).Apply(
+        CollisionFilterDeclaration()
+        .ExcludeWithin(GeometrySet(list(geometries_a)))
+        .ExcludeWithin(GeometrySet(list(geometries_b)))
+        .ExcludeBetween(GeometrySet(list(rest)), GeometrySet(list(everything))))
 
 
 def collision_geometries(plant: MultibodyPlant, models) -> set:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform
 
 POSITION_TOLERANCE = 0.015  # m, DESIGN.md §5
@@ -18,17 +19,24 @@ def pose_error(X_WO: RigidTransform, X_WT: RigidTransform) -> tuple[float, np.nd
     because it is continuous and its norm is the geodesic angle between the frames.
     """
     p_TO, rotation_vector = relative_pose(X_WO, X_WT)
-    return float(np.linalg.norm(p_TO)), rotation_vector
+    return vector_length(p_TO), rotation_vector
 
 
 def relative_pose(X_WO: RigidTransform, X_WT: RigidTransform) -> tuple[np.ndarray, np.ndarray]:
     """``(p_TO, rotation vector of R_TO)``, both in T: the observation's relative pose."""
     X_TO = X_WT.inverse() @ X_WO
-    angle_axis = AngleAxis(X_TO.rotation().matrix())
-    return np.asarray(X_TO.translation(), dtype=float), np.asarray(angle_axis.axis() * angle_axis.angle())
+    angle_axis = X_TO.rotation().ToAngleAxis()
+    return X_TO.translation(), angle_axis.axis() * angle_axis.angle()
+
+
+def vector_length(v: np.ndarray) -> float:
+    """The Euclidean norm of the float vector ``v``: ``np.linalg.norm``'s own formula for
+    it (the same bits), without that function's overhead, which is most of the cost on a
+    3-vector."""
+    return math.sqrt(v.dot(v))
 
 
 def within_tolerances(distance: float, orientation_error, position_tolerance: float = POSITION_TOLERANCE,
                       orientation_tolerance: float = ORIENTATION_TOLERANCE) -> bool:
     """The success criterion of DESIGN.md §5 on the pose error (``pose_error``'s output)."""
-    return bool(distance <= position_tolerance and np.all(np.abs(orientation_error) <= orientation_tolerance))
+    return bool(distance <= position_tolerance and (np.abs(orientation_error) <= orientation_tolerance).all())

@@ -214,14 +214,14 @@ def test_kinematic_arm_lags_as_the_dynamic_one():
 
 
 def test_a_receiver_with_no_room_for_the_object_can_be_redrawn():
-    every_draw = HandoverEnv(topologies=("wh",))
-    default = HandoverEnv(topologies=("wh",), receiver_clearance=0.0)
+    every_draw = HandoverEnv(topologies=("wt",))
+    default = HandoverEnv(topologies=("wt",), receiver_clearance=0.0)
     touching = []
-    for seed in range(1065, 1090):  # among the evaluation's wh receivers (evaluate.trial_seed)
+    for seed in range(5015, 5025):  # among the evaluation's wt receivers (evaluate.trial_seed)
         every_draw.reset(seed=seed)
         if every_draw.backend.object_clearance(every_draw.backend.X_WT) <= 0.0:
             touching.append(seed)
-    assert touching  # the cylinder touches the fingers in 2 % of them (benchmarks/target_clearance.py)
+    assert touching  # the card touches the hand at 1 % of its targets (benchmarks/target_clearance.py)
     for seed in touching:
         default.reset(seed=seed)
         assert default.backend.object_clearance(default.backend.X_WT) > 0.0

@@ -64,10 +64,14 @@ from handover_drake.envs.kinematic import DEFAULT_RESPONSE, KinematicHandover
 from handover_drake.envs.receiver_target import TARGET_SOURCES
 from handover_drake.envs.registration import MAX_EPISODE_STEPS
 from handover_drake.grasp.topologies import TOPOLOGIES
-from handover_drake.pose_error import pose_error, within_tolerances
+from handover_drake.pose_error import relative_pose, vector_length, within_tolerances
 from handover_drake.scenario import LoadScenario
 from handover_drake.station import MakeHandoverStation
-from handover_drake.systems.handover_observation import OBSERVATION_HIGH, OBSERVATION_LOW, handover_observation
+from handover_drake.systems.handover_observation import (
+    OBSERVATION_HIGH,
+    OBSERVATION_LOW,
+    observation_of_relative_pose,
+)
 from handover_drake.systems.handover_reward import (
     DEFAULT_ALPHA,
     DEFAULT_ANGLE_SCALE,
@@ -202,10 +206,10 @@ class HandoverEnv(gym.Env):
         return observation, reward, terminated, truncated, info
 
     def _evaluate(self, solver_failure: bool):
-        backend = self.backend
-        X_WO = backend.X_WO
-        distance, orientation_error = pose_error(X_WO, backend.X_WT)
-        contact_count = 0 if solver_failure else backend.contact_count()
+        # pose_error's distance and orientation error, and the observation, from one relative pose.
+        p_TO, orientation_error = relative_pose(self.backend.X_WO, self.backend.X_WT)
+        distance = vector_length(p_TO)
+        contact_count = 0 if solver_failure else self.backend.contact_count()
         self._contacts_so_far += contact_count
         reached = within_tolerances(distance, orientation_error)
         self._reached |= reached
@@ -227,4 +231,4 @@ class HandoverEnv(gym.Env):
             "is_success": self._status == "SUCCESS",  # stable-baselines3's success-rate key
         }
         reward = handover_reward(distance, orientation_error, contact_count, self.reward_weights)
-        return handover_observation(X_WO, backend.X_WT), info, reward
+        return observation_of_relative_pose(p_TO, orientation_error, distance), info, reward

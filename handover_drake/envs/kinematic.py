@@ -10,7 +10,9 @@ response (constant full-speed action: 5.1, 12.9, 22.1, 31.1, 41.1 mm after 1..5 
 there, 5, 12.5, 21.3, 30.6, 40.3 mm here); ``response=1`` tracks exactly. The station's plant
 context is then set to those positions (the receiver's posture set once at reset)
 and the contact points between the human hand and the robot or the object are the
-penetrating point pairs of ``QueryObject.ComputePointPairPenetration``.
+penetrating point pairs of ``QueryObject.ComputePointPairPenetration``; the station's
+context filters every other pair out of its queries (``contacts.query_only_pairs_between``),
+so that the query skips them.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from handover_drake.contacts import collision_geometries, object_clearance, pair_between
+from handover_drake.contacts import collision_geometries, object_clearance, query_only_pairs_between
 from handover_drake.envs.episodes import EpisodeSpec
 from handover_drake.envs.receiver_target import receiver_target
 from handover_drake.hand.schunk import set_schunk_posture
@@ -28,6 +30,8 @@ from handover_drake.station import HandoverStation, MakeSawyerControlPlant
 from handover_drake.systems.twist_command import TwistScales, integrate_twist
 
 IK_DAMPING = 1e-3
+_IK_DAMPING_MATRIX = IK_DAMPING * np.eye(6)
+_FRAME_ORIGIN = np.zeros(3)  # the point of the held frame whose velocity the IK's Jacobian gives
 DEFAULT_RESPONSE = 0.5  # the dynamic fidelity's step response (module docstring)
 IK_ITERATIONS = 2
 START_IK_ITERATIONS = 80  # to reach a curriculum start pose from the neutral arm
@@ -35,9 +39,10 @@ START_IK_ITERATIONS = 80  # to reach a curriculum start pose from the neutral ar
 
 def _interpolate(X_A: RigidTransform, X_B: RigidTransform, fraction: float) -> RigidTransform:
     """The pose ``fraction`` of the way from X_A to X_B (straight line, rotation about one axis)."""
-    R_AB = AngleAxis((X_A.rotation().inverse() @ X_B.rotation()).matrix())
-    R = X_A.rotation() @ RotationMatrix(AngleAxis(fraction * R_AB.angle(), R_AB.axis()))
-    return RigidTransform(R, X_A.translation() + fraction * (X_B.translation() - X_A.translation()))
+    R_A, p_A = X_A.rotation(), X_A.translation()
+    R_AB = R_A.InvertAndCompose(X_B.rotation()).ToAngleAxis()
+    R = R_A @ RotationMatrix(AngleAxis(fraction * R_AB.angle(), R_AB.axis()))
+    return RigidTransform(R, p_A + fraction * (X_B.translation() - p_A))
 
 
 class KinematicHandover:
@@ -60,11 +65,13 @@ class KinematicHandover:
         self._control_plant = MakeSawyerControlPlant(handles, station.scenario)
         self._control_context = self._control_plant.CreateDefaultContext()
         self._held_frame = self._control_plant.GetFrameByName("held_object")
+        self._world_frame = self._control_plant.world_frame()
         self._q_lower = self._control_plant.GetPositionLowerLimits()
         self._q_upper = self._control_plant.GetPositionUpperLimits()
         self._query_port = station.GetOutputPort("query_object")
-        self._human = collision_geometries(self._plant, [handles.schunk])
-        self._others = collision_geometries(self._plant, [handles.sawyer, handles.ar10, handles.object])
+        query_only_pairs_between(handles.scene_graph, handles.scene_graph.GetMyMutableContextFromRoot(self._context),
+                                 collision_geometries(self._plant, [handles.schunk]),
+                                 collision_geometries(self._plant, [handles.sawyer, handles.ar10, handles.object]))
         self.X_WT = RigidTransform()
         self.X_WO = RigidTransform()
         self._X_WD = RigidTransform()
@@ -85,21 +92,21 @@ class KinematicHandover:
 
     def move_arm_toward(self, X_WGoal: RigidTransform, iterations: int = START_IK_ITERATIONS) -> None:
         """Damped-least-squares IK steps from the current arm joints toward ``X_WGoal``."""
-        q = self._q
+        q, X_WO = self._q, self.X_WO  # the control context is at q, the held frame at X_WO (``_set_arm``)
         plant, context, frame = self._control_plant, self._control_context, self._held_frame
+        R_WGoal, p_WGoal = X_WGoal.rotation(), X_WGoal.translation()
         for _ in range(iterations):
-            X_WO = frame.CalcPoseInWorld(context)
-            rotation_error = (X_WGoal.rotation() @ X_WO.rotation().inverse()).ToAngleAxis()
-            error = np.concatenate([rotation_error.axis() * rotation_error.angle(),
-                                    X_WGoal.translation() - X_WO.translation()])
-            J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kQDot, frame, [0.0, 0.0, 0.0],
-                                                  plant.world_frame(), plant.world_frame())
-            dq = J.T @ np.linalg.solve(J @ J.T + IK_DAMPING * np.eye(6), error)
-            q = np.clip(q + dq, self._q_lower, self._q_upper)
+            rotation_error = (R_WGoal @ X_WO.rotation().inverse()).ToAngleAxis()
+            error = np.concatenate([rotation_error.axis() * rotation_error.angle(), p_WGoal - X_WO.translation()])
+            J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kQDot, frame, _FRAME_ORIGIN,
+                                                  self._world_frame, self._world_frame)
+            dq = J.T @ np.linalg.solve(J @ J.T + _IK_DAMPING_MATRIX, error)
+            q = np.minimum(np.maximum(q + dq, self._q_lower), self._q_upper)  # np.clip, without its overhead
             plant.SetPositions(context, q)
-        if not np.all(np.isfinite(q)):
+            X_WO = frame.CalcPoseInWorld(context)
+        if not np.isfinite(q).all():
             raise RuntimeError("kinematic differential IK produced non-finite joint positions")
-        self._set_arm(q)
+        self._place_arm(q, X_WO)
 
     @property
     def arm_positions(self) -> np.ndarray:
@@ -116,12 +123,18 @@ class KinematicHandover:
         return object_clearance(self.station, self._context, X_WO)
 
     def contact_count(self) -> int:
-        pairs = self._query_port.Eval(self._context).ComputePointPairPenetration()
-        return sum(1 for p in pairs if pair_between(p, self._human, self._others))
+        """The penetrating point pairs between the human hand and the robot or the object
+        (the only pairs the station's context lets its queries consider)."""
+        return len(self._query_port.Eval(self._context).ComputePointPairPenetration())
 
     def _set_arm(self, q: np.ndarray) -> None:
-        self._q = q
         self._control_plant.SetPositions(self._control_context, q)
-        self.X_WO = self._held_frame.CalcPoseInWorld(self._control_context)
+        self._place_arm(q, self._held_frame.CalcPoseInWorld(self._control_context))
+
+    def _place_arm(self, q: np.ndarray, X_WO: RigidTransform) -> None:
+        """Records the arm at ``q`` (the control context's positions already), the held
+        object at ``X_WO`` (its pose there), and sets the station's plant to them."""
+        self._q = q
+        self.X_WO = X_WO
         self._plant.SetPositions(self._plant_context, self._handles.sawyer, q)
-        self._plant.SetFreeBodyPose(self._plant_context, self._handles.object_body, self.X_WO)
+        self._plant.SetFreeBodyPose(self._plant_context, self._handles.object_body, X_WO)

@@ -15,7 +15,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from handover_drake.pose_error import relative_pose
+from handover_drake.pose_error import relative_pose, vector_length
 
 OBSERVATION_SIZE = 7
 MAX_OFFSET = 3.0  # m: bound of each component of p_TO (the Sawyer reaches ~1.3 m)
@@ -26,8 +26,16 @@ OBSERVATION_HIGH = np.array([MAX_OFFSET] * 3 + [np.pi] * 3 + [MAX_OFFSET * np.sq
 def handover_observation(X_WO: RigidTransform, X_WT: RigidTransform) -> np.ndarray:
     """The 7-vector [p_TO, rotation vector of R_TO, |p_TO|] (float32, within the bounds)."""
     p_TO, r_TO = relative_pose(X_WO, X_WT)
-    observation = np.concatenate([p_TO, r_TO, [np.linalg.norm(p_TO)]])
-    return np.clip(observation, OBSERVATION_LOW, OBSERVATION_HIGH).astype(np.float32)
+    return observation_of_relative_pose(p_TO, r_TO, vector_length(p_TO))
+
+
+def observation_of_relative_pose(p_TO: np.ndarray, r_TO: np.ndarray, distance: float) -> np.ndarray:
+    """``handover_observation`` from ``relative_pose``'s output and ``distance`` = |p_TO|,
+    for a caller that has them already."""
+    observation = np.empty(OBSERVATION_SIZE)
+    observation[:3], observation[3:6], observation[6] = p_TO, r_TO, distance
+    # np.clip's result, without its overhead; clipped in float64, then rounded to float32.
+    return np.minimum(np.maximum(observation, OBSERVATION_LOW), OBSERVATION_HIGH).astype(np.float32)
 
 
 def pose_from_free_body_state(state: np.ndarray) -> RigidTransform:

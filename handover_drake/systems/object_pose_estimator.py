@@ -13,7 +13,7 @@ from handover_drake.grasp.topologies import TOPOLOGIES
 
 class ObjectPoseEstimator(LeafSystem):
     """``refined_object_pose`` (paper eq. 1 / the "wt" rule, then moved out of the
-    keypoints' hand and, for wp, seated toward the palm: ``grasp.target_refinement``) as a LeafSystem.
+    keypoints' hand and, for wp and wh, seated toward the palm: ``grasp.target_refinement``) as a LeafSystem.
 
     Inputs ``keypoints``: 63-vector, (21, 3) row-major, world frame, metres;
     ``topology``: 1-vector, the topology index into ``TOPOLOGIES`` (as output by

@@ -29,6 +29,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
+from handover_drake.pose_error import vector_length
 from handover_drake.systems.handover_observation import pose_from_free_body_state
 
 ACTION_SIZE = 6
@@ -62,7 +63,7 @@ class TwistScales:
 
 
 def _rotation(rotation_vector: np.ndarray) -> RotationMatrix:
-    angle = float(np.linalg.norm(rotation_vector))
+    angle = vector_length(rotation_vector)
     if angle < 1e-12:
         return RotationMatrix()
     return RotationMatrix(AngleAxis(angle, rotation_vector / angle))
@@ -73,21 +74,23 @@ def integrate_twist(X_WD: RigidTransform, action, X_WT: RigidTransform, X_WO: Ri
     """The next desired object pose: ``X_WD`` moved by the clipped ``action`` (in T; the
     translation slowed near ``X_WT``), then pulled back to within ``max_lead`` increments
     of the measured ``X_WO``."""
-    a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-    if a.shape != (ACTION_SIZE,) or not np.all(np.isfinite(a)):
+    a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)  # np.clip, without its overhead
+    if a.shape != (ACTION_SIZE,) or not np.isfinite(a).all():
         raise ValueError(f"action must be 6 finite numbers, got {action!r}")
     R_WT = X_WT.rotation()
-    translation = scales.translation_step(float(np.linalg.norm(X_WO.translation() - X_WT.translation())))
+    R_WO, p_WO = X_WO.rotation(), X_WO.translation()
+    translation = scales.translation_step(vector_length(p_WO - X_WT.translation()))
     p_WD = X_WD.translation() + R_WT.multiply(translation * a[:3])
     R_WD = _rotation(R_WT.multiply(scales.rotation * a[3:])) @ X_WD.rotation()
 
     lead_p, lead_r = scales.max_lead * translation, scales.max_lead * scales.rotation
-    offset = p_WD - X_WO.translation()
-    if np.linalg.norm(offset) > lead_p:
-        p_WD = X_WO.translation() + offset * (lead_p / np.linalg.norm(offset))
-    R_OD = AngleAxis((X_WO.rotation().inverse() @ R_WD).matrix())
+    offset = p_WD - p_WO
+    lead = vector_length(offset)
+    if lead > lead_p:
+        p_WD = p_WO + offset * (lead_p / lead)
+    R_OD = R_WO.InvertAndCompose(R_WD).ToAngleAxis()
     if R_OD.angle() > lead_r:
-        R_WD = X_WO.rotation() @ RotationMatrix(AngleAxis(lead_r, R_OD.axis()))
+        R_WD = R_WO @ RotationMatrix(AngleAxis(lead_r, R_OD.axis()))
     return RigidTransform(R_WD, p_WD)
 
 
