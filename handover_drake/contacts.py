@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role, SceneGraph, SceneGraphInspector
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    GeometrySet,
+    Role,
+    SceneGraph,
+    SceneGraphInspector,
+)
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 

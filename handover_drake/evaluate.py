@@ -3,6 +3,7 @@
     python -m handover_drake.evaluate RUN_DIR [--trials 100] [--topologies wc wh ...]
                                       [--model best|final] [--seed 0] [--no-recording]
                                       [--workers 2] [--closing-gate 3] [--resume]
+                                      [--rerun TOPOLOGY ...]
 
 For each topology, ``--trials`` seeded trials (trial i of topology t uses seed
 ``seed + 1000 * index(t) + i``: the same receivers, postures and starts for every
@@ -26,6 +27,10 @@ topology, policy and baseline side by side. While it runs, ``results.partial.jso
 every finished job (``JOB_TRIALS`` trials of one topology and policy, written atomically);
 an evaluation killed part-way (Ctrl-C, SIGTERM: its worker processes end with it) and run
 again with the same arguments and ``--resume`` loses at most the jobs under way.
+``--rerun TOPOLOGY ...`` runs a finished evaluation's trials of these topologies again (say,
+after their targets changed), keeping every other trial of its ``results.json`` (the same
+arguments otherwise), and rewrites the results, the plot and those recordings; a rerun
+killed part-way goes on with ``--resume``.
 
 ``--fidelity kinematic`` runs the same trials in the training env's kinematic fidelity,
 without the physical closing check (a trial then succeeds when the object reaches the
@@ -46,11 +51,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from handover_drake.files import write_atomic_with, write_text_atomic
 from handover_drake.envs.handover_env import HandoverEnv
-from handover_drake.pose_error import within_tolerances
+from handover_drake.files import write_atomic_with, write_text_atomic
 from handover_drake.grasp.topologies import TOPOLOGIES
-from handover_drake.systems.ppo_policy_controller import MODEL_FILES, ScriptedServo, load_trained_policy
+from handover_drake.pose_error import within_tolerances
+from handover_drake.systems.ppo_policy_controller import (
+    MODEL_FILES,
+    ScriptedServo,
+    load_trained_policy,
+)
 from handover_drake.systems.twist_command import CONTROL_PERIOD
 
 SETTLE_STEPS = 20  # at most 2 s after the tolerances are first reached
@@ -226,12 +235,14 @@ def _run_trials(run_dir: Path, which: str, policy_index: int, topology: str, ind
 def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str = "best", seed: int = 0,
              recordings: bool = True, out_dir: Path | None = None, progress: bool = True,
              workers: int = 1, fidelity: str = "dynamic", scenario: str = DEFAULT_SCENARIO,
-             closing_gate: float = CLOSING_GATE, resume: bool = False) -> dict:
+             closing_gate: float = CLOSING_GATE, resume: bool = False, rerun=()) -> dict:
     """Evaluates the run's policy and the scripted baseline; returns the results dict.
     ``workers`` processes share the trials (jobs of at most ``JOB_TRIALS`` trials of one
     topology and policy); the recorded trial (the policy's first of each topology) runs in
     this process. Each finished job is kept in ``PARTIAL_FILE`` (atomically); ``resume``
-    takes the finished jobs from there (same settings only) and runs the rest."""
+    takes the finished jobs from there (same settings only) and runs the rest; ``rerun``
+    (topologies) takes them from ``results.json`` (same settings only) but for the trials
+    of those topologies, and runs those."""
     import multiprocessing
 
     from tqdm import tqdm
@@ -243,6 +254,9 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
         raise ValueError(f"--trials and --workers must be >= 1, got {trials} and {workers}")
     if closing_gate <= 0:
         raise ValueError(f"--closing-gate must be > 0, got {closing_gate}")
+    if rerun and (resume or not set(rerun) <= set(topologies)):
+        raise ValueError(f"--rerun {' '.join(rerun)}: give topologies among --topologies, without --resume "
+                         "(an interrupted rerun goes on with --resume alone)")
     run_dir = Path(run_dir)
     config = read_run_config(run_dir)
     policies = _policies(run_dir, which)
@@ -258,9 +272,12 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
                 "seed": seed, "scenario": scenario if fidelity == "dynamic" else None, "closing_gate": closing_gate,
                 "topologies": list(topologies), "recordings": recordings}
     partial = out_dir / PARTIAL_FILE
-    done = _finished_jobs(partial, settings) if resume else {}
     keys, recorded, jobs = _plan_jobs(topologies, len(policies), trials, recordings,
                                       (run_dir, which), (seed, env_kwargs, fidelity, closing_gate))
+    done = _finished_jobs(partial, settings) if resume else {}
+    if rerun:
+        kept = _jobs_of_results(out_dir / "results.json", settings, keys, jobs, [p.name for p in policies])
+        done = {key: records for key, records in kept.items() if records[0]["topology"] not in rerun}
 
     def finished(key: str, records: list[dict]) -> None:
         done[key] = records
@@ -271,7 +288,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
         with tqdm(total=len(topologies) * trials * len(policies), disable=not progress, desc="trials",
                   initial=sum(len(records) for records in done.values())) as bar:
             if done:
-                bar.write(f"resuming: {bar.n} trials kept from {partial}")
+                bar.write(f"resuming: {bar.n} trials kept from {out_dir / 'results.json' if rerun else partial}")
             to_record = {key: topology for key, topology in recorded.items() if key not in done}
             if to_record:
                 from pydrake.geometry import Meshcat
@@ -329,6 +346,38 @@ def _plan_jobs(topologies, num_policies: int, trials: int, recordings: bool, pol
     return keys, recorded, jobs
 
 
+def _jobs_of_results(path: Path, settings: dict, keys: list[str], jobs: dict, policy_names: list[str]) -> dict:
+    """The jobs (key -> records, as ``_plan_jobs`` keys them) of the finished evaluation
+    ``path`` (a results.json); FileNotFoundError / ValueError naming a missing file, one made
+    with other settings or one whose trials are not those the settings plan."""
+    if not path.is_file():
+        raise FileNotFoundError(f"no finished evaluation to rerun: {path} not found")
+    try:
+        results = json.loads(path.read_text())
+        trials = results["trials"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"corrupt results {path}: {error}") from None
+    differing = sorted(k for k in settings if k != "recordings" and settings[k] != results.get(k))
+    if differing:
+        raise ValueError(f"results {path} were made with other settings ({', '.join(differing)}); "
+                         "rerun with the same arguments")
+    done, start = {}, 0
+    for key in keys:
+        job = jobs.get(key)
+        planned = ([(0, key.split("/")[1], 0)] if job is None
+                   else [(job.policy_index, job.topology, i) for i in job.indices])
+        records = trials[start:start + len(planned)]
+        start += len(planned)
+        if [(r.get("policy"), r.get("topology"), r.get("seed")) for r in records] != [
+                (policy_names[index], topology, trial_seed(settings["seed"], topology, i))
+                for index, topology, i in planned]:
+            raise ValueError(f"results {path} do not hold the trials of these settings (at {key})")
+        done[key] = records
+    if start != len(trials):
+        raise ValueError(f"results {path} hold {len(trials)} trials, these settings plan {start}")
+    return done
+
+
 def _run_job(keyed_job: tuple) -> tuple[str, list[dict]]:
     key, job = keyed_job
     return key, _run_trials(*job)
@@ -370,10 +419,13 @@ def main(argv: list[str] | None = None) -> dict:
                         help=f"mm: the hand closes once the object is this close (default {1000 * CLOSING_GATE:g})")
     parser.add_argument("--resume", action="store_true",
                         help=f"keep the finished jobs of an interrupted evaluation ({PARTIAL_FILE}) and run the rest")
+    parser.add_argument("--rerun", nargs="+", default=[], choices=TOPOLOGIES, metavar="TOPOLOGY",
+                        help="run these topologies' trials of the finished evaluation (results.json) again, "
+                             "keeping the others")
     args = parser.parse_args(argv)
     return evaluate(args.run_dir, args.trials, args.topologies, args.model, args.seed,
                     not args.no_recording, args.out, not args.no_progress, args.workers, args.fidelity,
-                    args.scenario, args.closing_gate / 1000, args.resume)
+                    args.scenario, args.closing_gate / 1000, args.resume, tuple(args.rerun))
 
 
 def _exit_on_sigterm(signum, frame):

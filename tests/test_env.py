@@ -8,10 +8,8 @@ from pydrake.math import RigidTransform
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from handover_drake.envs.handover_env import HandoverEnv
-from handover_drake.pose_error import within_tolerances
 from handover_drake.envs.registration import ENV_ID, MAX_EPISODE_STEPS, register_envs
-from handover_drake.systems.ppo_policy_controller import ScriptedServo
-from handover_drake.systems.twist_command import TwistScales, integrate_twist
+from handover_drake.pose_error import within_tolerances
 from handover_drake.systems.handover_reward import (
     DEFAULT_ALPHA,
     DEFAULT_ANGLE_SCALE,
@@ -19,6 +17,8 @@ from handover_drake.systems.handover_reward import (
     PAPER_UNITS,
     handover_reward,
 )
+from handover_drake.systems.ppo_policy_controller import ScriptedServo
+from handover_drake.systems.twist_command import TwistScales, integrate_twist
 
 
 @pytest.fixture(scope="module")

@@ -134,3 +134,34 @@ def test_an_interrupted_evaluation_resumes_where_it_stopped(tiny_run, tmp_path, 
     (out / evaluation.PARTIAL_FILE).write_text("{not json")
     with pytest.raises(ValueError, match="corrupt partial results"):
         evaluate_main([*arguments, "--out", str(out), "--resume"])
+
+
+def test_a_rerun_runs_the_named_topologies_again_and_keeps_the_others(tiny_run, tmp_path, monkeypatch):
+    import handover_drake.evaluate as evaluation
+
+    arguments = [str(tiny_run), "--trials", "2", "--topologies", "wh", "rc", "--fidelity", "kinematic",
+                 "--no-progress", "--out", str(tmp_path)]
+    with pytest.raises(FileNotFoundError, match="no finished evaluation to rerun"):
+        evaluate_main([*arguments, "--rerun", "rc"])
+    evaluate_main(arguments)
+    results_file = tmp_path / "results.json"
+    results = json.loads(results_file.read_text())
+    for record in results["trials"]:
+        record["steps"] = -1  # a mark: which records the rerun keeps
+    results_file.write_text(json.dumps(results))
+    run_trials, calls = evaluation._run_trials, []
+
+    def counted(*job):
+        calls.append(job)
+        return run_trials(*job)
+
+    monkeypatch.setattr(evaluation, "_run_trials", counted)
+    rerun = evaluate_main([*arguments, "--rerun", "rc"])
+    assert sorted((job[2], job[3]) for job in calls) == [(0, "rc"), (1, "rc")]  # rc's jobs of both policies only
+    assert [r["topology"] for r in rerun["trials"]] == [r["topology"] for r in results["trials"]]
+    assert all((r["steps"] == -1) == (r["topology"] == "wh") for r in rerun["trials"])
+    assert json.loads(results_file.read_text())["trials"] == rerun["trials"]
+    with pytest.raises(ValueError, match=r"other settings \(trials_per_topology\)"):
+        evaluate_main([*arguments, "--trials", "3", "--rerun", "rc"])
+    with pytest.raises(ValueError, match="among --topologies"):
+        evaluate_main([*arguments, "--rerun", "wt"])

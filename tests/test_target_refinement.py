@@ -5,9 +5,9 @@ import pytest
 from pydrake.math import RigidTransform
 
 from handover_drake.envs.handover_env import HandoverEnv
+from handover_drake.evaluate import trial_seed
 from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.preprocessing import palm_normal
-from handover_drake.evaluate import trial_seed
 from handover_drake.grasp.target_refinement import (
     EDGE_RADIUS,
     FINGER_RADIUS,

@@ -22,7 +22,11 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from handover_drake.contacts import collision_geometries, object_clearance, query_only_pairs_between
+from handover_drake.contacts import (
+    collision_geometries,
+    object_clearance,
+    query_only_pairs_between,
+)
 from handover_drake.envs.episodes import EpisodeSpec
 from handover_drake.envs.receiver_target import receiver_target
 from handover_drake.hand.schunk import set_schunk_posture

@@ -41,8 +41,8 @@ step (every held one nearer than 20.5 mm), and for 6 of them no move within 20 m
 cleared the fingers nearer the palm. Turned about the palm normal by 5 to 20 degrees (a
 diagonal power grasp, as a person holds a bar), the cylinder passes the curled fingertip
 and seats at its 15 mm gap: ``SEAT_TILTS`` gives the largest turn, tried in steps of
-``TILT_STEP``, the smallest turn that reaches the gap first (v18, dynamic, the 8 dropped
-receivers: 7 held).
+``TILT_STEP``, the smallest turns first (v18, dynamic: of the 8 dropped receivers 7 held; of
+19 such validation receivers outside the evaluation's seeds, 0 held unseated, 19 seated).
 
 ``refined_object_pose`` first moves the eq. 1 pose by the topology's ``HOLD_OFFSETS_T``
 (where the closing hand holds the object better, measured by the closing check on
@@ -304,7 +304,7 @@ def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str, gap: float, mar
     is nearer the palm. With ``max_tilt`` (rad) the target may also turn about the palm
     normal (through its origin) by up to that, in steps of ``TILT_STEP``: the smallest turn
     whose seat reaches ``gap`` (to ``STEP``), else the turn whose seat comes nearest the
-    palm (no turn on a tie). See the module docstring."""
+    palm (the smaller turn on a tie). See the module docstring."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     object_name = get_topology(topology).object_name
     sdf, palm = object_sdf(object_name), palm_points(keypoints, palm_depth)

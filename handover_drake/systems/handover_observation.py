@@ -10,8 +10,8 @@ OBSERVATION_LOW/HIGH (the object never leaves the arm's reach, so the clip is a 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
