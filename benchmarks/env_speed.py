@@ -1,11 +1,13 @@
 """Env steps per second of HandoverDrake-v0 for each fidelity, with 1 and 2 processes.
 
-    python benchmarks/env_speed.py [--steps 2000] [--dynamic-steps 100]
+    python benchmarks/env_speed.py [--steps 4000] [--dynamic-steps 100] [--repeats 1]
 
 Random actions, episodes reset as they end (resets included, station construction
 excluded: each process builds the stations of all topologies first). 2 processes = an SB3
-SubprocVecEnv of 2 envs, steps counted over both. Prints a table; the last line is a
-one-line summary.
+SubprocVecEnv of 2 envs, steps counted over both. With ``--repeats N`` each configuration
+is measured N times (fresh envs each time, the configurations taking turns) and the table
+gives the median and the range: on a shared virtual machine one measurement can be off by
+half. Prints a table; the last line is a one-line summary (the medians).
 """
 
 from __future__ import annotations
@@ -58,15 +60,26 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000, help="kinematic steps per configuration")
     parser.add_argument("--dynamic-steps", type=int, default=100, help="dynamic steps per configuration")
+    parser.add_argument("--repeats", type=int, default=1, help="measurements per configuration (median, range)")
     args = parser.parse_args()
-    rows = []
-    for fidelity, steps in (("kinematic", args.steps), ("dynamic", args.dynamic_steps)):
-        for processes in (1, 2):
-            rows.append((fidelity, processes, steps_per_second(fidelity, processes, steps)))
-    print(f"{'fidelity':<10} {'processes':>9} {'steps/s':>9} {'per process':>12}")
-    for fidelity, processes, rate in rows:
-        print(f"{fidelity:<10} {processes:>9} {rate:>9.0f} {rate / processes:>12.0f}")
-    print("summary: " + ", ".join(f"{f} x{p}: {r:.0f} steps/s" for f, p, r in rows))
+    if args.repeats < 1:
+        parser.error(f"--repeats must be >= 1, got {args.repeats}")
+    configurations = [(fidelity, processes, steps)
+                      for fidelity, steps in (("kinematic", args.steps), ("dynamic", args.dynamic_steps))
+                      for processes in (1, 2)]
+    rates = {configuration: [] for configuration in configurations}
+    for _ in range(args.repeats):
+        for configuration in configurations:
+            rates[configuration].append(steps_per_second(*configuration))
+    print(f"{'fidelity':<10} {'processes':>9} {'steps/s':>9} {'range':>11} {'per process':>12}")
+    medians = []
+    for (fidelity, processes, _), measured in rates.items():
+        median = float(np.median(measured))
+        medians.append((fidelity, processes, median))
+        spread = f"{min(measured):.0f}-{max(measured):.0f}"
+        print(f"{fidelity:<10} {processes:>9} {median:>9.0f} {spread:>11} {median / processes:>12.0f}")
+    print(f"summary ({args.repeats} run(s), medians): "
+          + ", ".join(f"{f} x{p}: {r:.0f} steps/s" for f, p, r in medians))
 
 
 if __name__ == "__main__":
