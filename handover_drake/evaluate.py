@@ -3,7 +3,7 @@
     python -m handover_drake.evaluate RUN_DIR [--trials 100] [--topologies wc wh ...]
                                       [--model best|final] [--seed 0] [--no-recording]
                                       [--workers 2] [--closing-gate 3] [--resume]
-                                      [--rerun TOPOLOGY ...]
+                                      [--rerun TOPOLOGY ...] [--shield MM]
 
 For each topology, ``--trials`` seeded trials (trial i of topology t uses seed
 ``seed + 1000 * index(t) + i``: the same receivers, postures and starts for every
@@ -32,6 +32,10 @@ after their targets changed), keeping every other trial of its ``results.json`` 
 arguments otherwise), and rewrites the results, the plot and those recordings; a rerun
 killed part-way goes on with ``--resume``.
 
+``--shield MM`` runs both policies behind the clearance shield with that margin
+(``systems.clearance_shield``: the commanded pose may close in on the receiver's hand only
+by half the clearance left above the margin per step); without it, as the run trained.
+
 ``--fidelity kinematic`` runs the same trials in the training env's kinematic fidelity,
 without the physical closing check (a trial then succeeds when the object reaches the
 tolerances without touching the hand; no recordings): it separates what the policy
@@ -55,6 +59,7 @@ from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.files import write_atomic_with, write_text_atomic
 from handover_drake.grasp.topologies import TOPOLOGIES
 from handover_drake.pose_error import within_tolerances
+from handover_drake.systems.clearance_shield import ClearanceShield
 from handover_drake.systems.ppo_policy_controller import (
     MODEL_FILES,
     ScriptedServo,
@@ -235,14 +240,16 @@ def _run_trials(run_dir: Path, which: str, policy_index: int, topology: str, ind
 def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str = "best", seed: int = 0,
              recordings: bool = True, out_dir: Path | None = None, progress: bool = True,
              workers: int = 1, fidelity: str = "dynamic", scenario: str = DEFAULT_SCENARIO,
-             closing_gate: float = CLOSING_GATE, resume: bool = False, rerun=()) -> dict:
+             closing_gate: float = CLOSING_GATE, resume: bool = False, rerun=(),
+             shield_margin: float | None = None) -> dict:
     """Evaluates the run's policy and the scripted baseline; returns the results dict.
     ``workers`` processes share the trials (jobs of at most ``JOB_TRIALS`` trials of one
     topology and policy); the recorded trial (the policy's first of each topology) runs in
     this process. Each finished job is kept in ``PARTIAL_FILE`` (atomically); ``resume``
     takes the finished jobs from there (same settings only) and runs the rest; ``rerun``
     (topologies) takes them from ``results.json`` (same settings only) but for the trials
-    of those topologies, and runs those."""
+    of those topologies, and runs those. ``shield_margin`` (m) puts both policies behind the
+    clearance shield (None: the run's own env setting)."""
     import multiprocessing
 
     from tqdm import tqdm
@@ -266,11 +273,15 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
                                                                          "near_start_fraction", "receiver_clearance")}
     if fidelity == "dynamic":
         env_kwargs["scenario_name"] = scenario
+    if shield_margin is not None:
+        ClearanceShield(margin=shield_margin)  # a bad margin is an error now, not in every job
+        env_kwargs["shield_margin"] = shield_margin
     out_dir = Path(out_dir) if out_dir else run_dir / "evaluation"
     out_dir.mkdir(parents=True, exist_ok=True)
     settings = {"run_dir": str(run_dir), "model": which, "fidelity": fidelity, "trials_per_topology": trials,
                 "seed": seed, "scenario": scenario if fidelity == "dynamic" else None, "closing_gate": closing_gate,
-                "topologies": list(topologies), "recordings": recordings}
+                "topologies": list(topologies), "recordings": recordings,
+                "shield_margin": env_kwargs.get("shield_margin")}
     partial = out_dir / PARTIAL_FILE
     keys, recorded, jobs = _plan_jobs(topologies, len(policies), trials, recordings,
                                       (run_dir, which), (seed, env_kwargs, fidelity, closing_gate))
@@ -422,10 +433,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--rerun", nargs="+", default=[], choices=TOPOLOGIES, metavar="TOPOLOGY",
                         help="run these topologies' trials of the finished evaluation (results.json) again, "
                              "keeping the others")
+    parser.add_argument("--shield", type=float, metavar="MM",
+                        help="run both policies behind the clearance shield with this margin (mm)")
     args = parser.parse_args(argv)
     return evaluate(args.run_dir, args.trials, args.topologies, args.model, args.seed,
                     not args.no_recording, args.out, not args.no_progress, args.workers, args.fidelity,
-                    args.scenario, args.closing_gate / 1000, args.resume, tuple(args.rerun))
+                    args.scenario, args.closing_gate / 1000, args.resume, tuple(args.rerun),
+                    None if args.shield is None else args.shield / 1000)
 
 
 def _exit_on_sigterm(signum, frame):

@@ -1,6 +1,7 @@
 """PpoPolicyController inside one Diagram with the station: the loop closes and moves the object."""
 
 import numpy as np
+import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -9,15 +10,17 @@ from handover_drake.pose_error import pose_error
 from handover_drake.object_holds import AR10_PRESENT_POSTURE
 from handover_drake.scenario import LoadScenario
 from handover_drake.station import MakeHandoverStation, schunk_waiting_positions
+from handover_drake.systems.clearance_shield import ClearanceShield
 from handover_drake.systems.ppo_policy_controller import ScriptedServo, add_policy_loop
 
 
-def test_policy_loop_in_one_diagram_brings_the_object_toward_the_target():
+@pytest.mark.parametrize("shield", [None, ClearanceShield()], ids=["plain", "shielded"])
+def test_policy_loop_in_one_diagram_brings_the_object_toward_the_target(shield):
     scenario = LoadScenario(scenario_text="{topology: wh, target_from_keypoints: false}")
     station = MakeHandoverStation(scenario)
     builder = DiagramBuilder()
     builder.AddNamedSystem("station", station)
-    controller, twist, *_ = add_policy_loop(builder, station, ScriptedServo())
+    controller, twist, *_ = add_policy_loop(builder, station, ScriptedServo(), shield=shield)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -36,3 +39,4 @@ def test_policy_loop_in_one_diagram_brings_the_object_toward_the_target():
     assert np.all(np.abs(action) <= 1.0) and np.any(action != 0.0)
     end, _ = pose_error(plant.EvalBodyPoseInWorld(plant_context, station.handles.object_body), X_WT)
     assert end < start - 0.08  # ~1 cm per 0.1 s step, minus the one-step delay and tracking lag
+    assert twist.HasInputPort("query_object") == (shield is not None)

@@ -165,3 +165,24 @@ def test_a_rerun_runs_the_named_topologies_again_and_keeps_the_others(tiny_run, 
         evaluate_main([*arguments, "--trials", "3", "--rerun", "rc"])
     with pytest.raises(ValueError, match="among --topologies"):
         evaluate_main([*arguments, "--rerun", "wt"])
+
+
+def test_shield_runs_both_policies_behind_the_clearance_shield_and_is_a_setting(tiny_run, tmp_path, monkeypatch):
+    import handover_drake.evaluate as evaluation
+
+    run_trials, shields = evaluation._run_trials, []
+
+    def recorded(*job):
+        shields.append(job[6].get("shield_margin"))  # the job's env_kwargs
+        return run_trials(*job)
+
+    monkeypatch.setattr(evaluation, "_run_trials", recorded)
+    arguments = [str(tiny_run), "--trials", "1", "--topologies", "wh", "--fidelity", "kinematic", "--no-progress",
+                 "--out", str(tmp_path)]
+    results = evaluate_main([*arguments, "--shield", "1.5"])
+    assert shields == [0.0015, 0.0015] and results["shield_margin"] == 0.0015  # the policy's job, the baseline's
+    assert json.loads((tmp_path / "results.json").read_text())["shield_margin"] == 0.0015
+    with pytest.raises(ValueError, match=r"other settings \(shield_margin\)"):
+        evaluate_main([*arguments, "--rerun", "wh"])
+    with pytest.raises(ValueError, match="clearance shield"):
+        evaluate_main([*arguments, "--shield", "-1"])

@@ -17,25 +17,34 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import PassThrough
 
-from handover_drake.contacts import object_clearance
+from handover_drake.contacts import collision_geometries, object_clearance
 from handover_drake.envs.episodes import EpisodeSpec
 from handover_drake.envs.receiver_target import receiver_target
 from handover_drake.hand.schunk import set_schunk_posture
 from handover_drake.handover_trial import TrialTiming, close_and_hold
 from handover_drake.object_holds import AR10_PRESENT_POSTURE
 from handover_drake.station import HandoverStation
+from handover_drake.systems.clearance_shield import ClearanceShield
 from handover_drake.systems.handover_observation import HandoverObservation
 from handover_drake.systems.handover_reward import HandoverReward, HumanHandContacts, RewardWeights
 from handover_drake.systems.twist_command import CONTROL_PERIOD, TwistCommand, TwistScales
 
 
 def add_handover_loop(builder: DiagramBuilder, station: HandoverStation, X_WT_port,
-                      scales: TwistScales = TwistScales(), weights: RewardWeights = RewardWeights()):
+                      scales: TwistScales = TwistScales(), weights: RewardWeights = RewardWeights(),
+                      shield: ClearanceShield | None = None):
     """Adds TwistCommand, HandoverObservation, HumanHandContacts and HandoverReward around
     ``station`` (already in ``builder``) with the target from ``X_WT_port``; returns
-    (twist, observation, contacts, reward) systems. The twist's ``actions`` input is left open."""
+    (twist, observation, contacts, reward) systems. The twist's ``actions`` input is left open.
+    A ``shield`` keeps the AR10 and the object clear of the receiver's hand
+    (``systems.clearance_shield``)."""
     handles = station.handles
-    twist = builder.AddNamedSystem("twist_command", TwistCommand(scales))
+    plant = station.plant()
+    twist = builder.AddNamedSystem("twist_command", TwistCommand(
+        scales, shield=shield, human=collision_geometries(plant, [handles.schunk]),
+        robot=collision_geometries(plant, [handles.ar10, handles.object])))
+    if shield is not None:
+        builder.Connect(station.GetOutputPort("query_object"), twist.GetInputPort("query_object"))
     observation = builder.AddNamedSystem("observation", HandoverObservation())
     contacts = builder.AddNamedSystem("human_hand_contacts", HumanHandContacts(
         station.plant(), [handles.schunk], [handles.sawyer, handles.ar10, handles.object]))
@@ -57,13 +66,14 @@ class DynamicHandover:
     ``object_clearance``)
     plus ``close_and_hold`` and ``simulator``."""
 
-    def __init__(self, station: HandoverStation, scales: TwistScales, weights: RewardWeights = RewardWeights()):
+    def __init__(self, station: HandoverStation, scales: TwistScales, weights: RewardWeights = RewardWeights(),
+                 shield: ClearanceShield | None = None):
         self.station = station
         builder = DiagramBuilder()
         builder.AddNamedSystem("station", station)
         target = builder.AddNamedSystem("target", PassThrough(AbstractValue.Make(RigidTransform())))
         self._twist, observation, contacts, reward = add_handover_loop(
-            builder, station, target.get_output_port(), scales, weights)
+            builder, station, target.get_output_port(), scales, weights, shield)
         if station.HasInputPort("target.X_WT"):
             builder.Connect(target.get_output_port(), station.GetInputPort("target.X_WT"))
         builder.ExportInput(target.get_input_port(), "target.X_WT")

@@ -67,6 +67,7 @@ from handover_drake.grasp.topologies import TOPOLOGIES
 from handover_drake.pose_error import relative_pose, vector_length, within_tolerances
 from handover_drake.scenario import LoadScenario
 from handover_drake.station import MakeHandoverStation
+from handover_drake.systems.clearance_shield import ClearanceShield
 from handover_drake.systems.handover_observation import (
     OBSERVATION_HIGH,
     OBSERVATION_LOW,
@@ -99,7 +100,8 @@ class HandoverEnv(gym.Env):
     ``envs.kinematic``), ``receiver_clearance`` (m or None: see the module docstring),
     ``translation_scale`` (m), ``rotation_scale``
     (rad), ``slowdown_radius`` (m: the translation slows within it, 0 turns it off;
-    ``systems.twist_command``), ``scenario_name`` (a named station scenario, e.g. "hydroelastic"),
+    ``systems.twist_command``), ``shield_margin`` (m or None: the clearance shield's margin,
+    ``systems.clearance_shield``; None, the default, turns it off), ``scenario_name`` (a named station scenario, e.g. "hydroelastic"),
     ``scenario_text`` (inline YAML over it), ``meshcat`` (dynamic only)."""
 
     metadata = {"render_modes": []}
@@ -112,7 +114,8 @@ class HandoverEnv(gym.Env):
                  scenario_name: str | None = None, scenario_text: str = "{}", meshcat=None,
                  distance_scale: float = DEFAULT_DISTANCE_SCALE, angle_scale: float = DEFAULT_ANGLE_SCALE,
                  near_start_fraction: float = 0.0, arm_response: float = DEFAULT_RESPONSE,
-                 receiver_clearance: float | None = None, slowdown_radius: float = TwistScales.slowdown_radius):
+                 receiver_clearance: float | None = None, slowdown_radius: float = TwistScales.slowdown_radius,
+                 shield_margin: float | None = None):
         super().__init__()
         if fidelity not in FIDELITIES:
             raise ValueError(f"unknown fidelity {fidelity!r}; expected one of {FIDELITIES}")
@@ -140,6 +143,7 @@ class HandoverEnv(gym.Env):
         self.arm_response = float(arm_response)
         self.receiver_clearance = None if receiver_clearance is None else float(receiver_clearance)
         self.scales = TwistScales(translation_scale, rotation_scale, slowdown_radius=slowdown_radius)
+        self.shield = None if shield_margin is None else ClearanceShield(margin=float(shield_margin))
         self._scenario = LoadScenario(scenario_name=scenario_name, scenario_text=scenario_text)
         self._meshcat = meshcat
         self._backends: dict = {}
@@ -155,7 +159,7 @@ class HandoverEnv(gym.Env):
                                               target_from_keypoints=self.target_source == "station")
             if self.fidelity == "kinematic":
                 self._backends[topology] = KinematicHandover(MakeHandoverStation(scenario), self.scales,
-                                                             self.arm_response)
+                                                             self.arm_response, self.shield)
             else:
                 # One context serves every episode, and a plant's sampled output ports keep
                 # the last step's contact results through SetDefaultContext and Initialize:
@@ -165,7 +169,7 @@ class HandoverEnv(gym.Env):
                 plant_config.use_sampled_output_ports = False
                 scenario = scenario.replace(plant_config=plant_config)
                 self._backends[topology] = DynamicHandover(MakeHandoverStation(scenario, self._meshcat),
-                                                           self.scales, self.reward_weights)
+                                                           self.scales, self.reward_weights, self.shield)
         return self._backends[topology]
 
     def reset(self, *, seed=None, options=None):

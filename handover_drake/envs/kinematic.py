@@ -12,7 +12,8 @@ context is then set to those positions (the receiver's posture set once at reset
 and the contact points between the human hand and the robot or the object are the
 penetrating point pairs of ``QueryObject.ComputePointPairPenetration``; the station's
 context filters every other pair out of its queries (``contacts.query_only_pairs_between``),
-so that the query skips them.
+so that the query skips them. With a ``shield`` (``systems.clearance_shield``) the desired
+pose of each step is shielded against the AR10's and the object's pairs with the hand.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from handover_drake.envs.episodes import EpisodeSpec
 from handover_drake.envs.receiver_target import receiver_target
 from handover_drake.hand.schunk import set_schunk_posture
 from handover_drake.station import HandoverStation, MakeSawyerControlPlant
+from handover_drake.systems.clearance_shield import ClearanceShield, close_pairs, shielded_pose
 from handover_drake.systems.twist_command import TwistScales, integrate_twist
 
 IK_DAMPING = 1e-3
@@ -55,11 +57,13 @@ class KinematicHandover:
     ``contact_count``, ``closed_posture``, ``arm_positions``, ``station_context`` describe the
     current state; ``move_arm_toward(X_WO)`` places the object by IK."""
 
-    def __init__(self, station: HandoverStation, scales: TwistScales, response: float = DEFAULT_RESPONSE):
+    def __init__(self, station: HandoverStation, scales: TwistScales, response: float = DEFAULT_RESPONSE,
+                 shield: ClearanceShield | None = None):
         if not 0.0 < response <= 1.0:
             raise ValueError(f"arm response must be in (0, 1], got {response}")
         self.station = station
         self._scales = scales
+        self._shield = shield
         self._response = float(response)
         handles = station.handles
         self._handles = handles
@@ -73,9 +77,10 @@ class KinematicHandover:
         self._q_lower = self._control_plant.GetPositionLowerLimits()
         self._q_upper = self._control_plant.GetPositionUpperLimits()
         self._query_port = station.GetOutputPort("query_object")
+        self._human = collision_geometries(self._plant, [handles.schunk])
+        self._shielded = collision_geometries(self._plant, [handles.ar10, handles.object])
         query_only_pairs_between(handles.scene_graph, handles.scene_graph.GetMyMutableContextFromRoot(self._context),
-                                 collision_geometries(self._plant, [handles.schunk]),
-                                 collision_geometries(self._plant, [handles.sawyer, handles.ar10, handles.object]))
+                                 self._human, self._shielded | collision_geometries(self._plant, [handles.sawyer]))
         self.X_WT = RigidTransform()
         self.X_WO = RigidTransform()
         self._X_WD = RigidTransform()
@@ -91,7 +96,12 @@ class KinematicHandover:
         self._X_WD = self.X_WO
 
     def step(self, action) -> None:
-        self._X_WD = integrate_twist(self._X_WD, action, self.X_WT, self.X_WO, self._scales)
+        X_WD = integrate_twist(self._X_WD, action, self.X_WT, self.X_WO, self._scales)
+        if self._shield is not None:
+            pairs = close_pairs(self._query_port.Eval(self._context), self._human, self._shielded,
+                                self._shield.horizon)
+            X_WD = shielded_pose(self.X_WO, X_WD, pairs, self._shield)
+        self._X_WD = X_WD
         self.move_arm_toward(_interpolate(self.X_WO, self._X_WD, self._response), IK_ITERATIONS)
 
     def move_arm_toward(self, X_WGoal: RigidTransform, iterations: int = START_IK_ITERATIONS) -> None:

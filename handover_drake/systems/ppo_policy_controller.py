@@ -113,14 +113,16 @@ class PpoPolicyController(LeafSystem):
         discrete_state.get_mutable_vector().SetFromVector(self._policy.act(observation))
 
 
-def add_policy_loop(builder: DiagramBuilder, station, policy, scales: TwistScales = TwistScales()):
+def add_policy_loop(builder: DiagramBuilder, station, policy, scales: TwistScales = TwistScales(),
+                    shield=None):
     """Closes the loop around ``station`` (already in ``builder``): its ``target.X_WT``
-    output -> observation -> PpoPolicyController -> TwistCommand -> ``sawyer.X_WO_desired``.
+    output -> observation -> PpoPolicyController -> TwistCommand -> ``sawyer.X_WO_desired``,
+    the command behind ``shield`` (a ``clearance_shield.ClearanceShield``) if one is given.
     Returns (controller, twist, observation, contacts, reward) systems."""
     from handover_drake.envs.dynamic import add_handover_loop
 
     twist, observation, contacts, reward = add_handover_loop(
-        builder, station, station.GetOutputPort("target.X_WT"), scales)
+        builder, station, station.GetOutputPort("target.X_WT"), scales, shield=shield)
     controller = builder.AddNamedSystem("ppo_policy_controller", PpoPolicyController(policy))
     builder.Connect(observation.get_output_port(), controller.get_input_port())
     builder.Connect(controller.get_output_port(), twist.GetInputPort("actions"))

@@ -26,10 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
 from handover_drake.pose_error import vector_length
+from handover_drake.systems.clearance_shield import ClearanceShield, close_pairs, shielded_pose
 from handover_drake.systems.handover_observation import pose_from_free_body_state
 
 ACTION_SIZE = 6
@@ -101,15 +103,21 @@ class TwistCommand(LeafSystem):
 
     The desired pose is abstract state, updated every ``period`` seconds (offset 0)
     by ``integrate_twist``; ``set_desired(context, X_WO)`` initialises it (at reset,
-    to the object's pose).
+    to the object's pose). With a ``shield`` (``systems.clearance_shield``) the system also
+    has the input ``query_object`` (the station's SceneGraph query) and each update is
+    shielded against the pairs of ``robot`` and ``human`` geometries (GeometryId sets).
     """
 
-    def __init__(self, scales: TwistScales = TwistScales(), period: float = CONTROL_PERIOD):
+    def __init__(self, scales: TwistScales = TwistScales(), period: float = CONTROL_PERIOD,
+                 shield: ClearanceShield | None = None, human: set = frozenset(), robot: set = frozenset()):
         super().__init__()
         self._scales = scales
+        self._shield, self._human, self._robot = shield, set(human), set(robot)
         self.DeclareVectorInputPort("actions", ACTION_SIZE)
         self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
         self.DeclareVectorInputPort("object_state", 13)
+        if shield is not None:
+            self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
         self._desired = self.DeclareAbstractState(AbstractValue.Make(RigidTransform()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareAbstractOutputPort("X_WO_desired", lambda: AbstractValue.Make(RigidTransform()),
@@ -123,8 +131,12 @@ class TwistCommand(LeafSystem):
         X_WO = pose_from_free_body_state(self.GetInputPort("object_state").Eval(context))
         X_WT = self.GetInputPort("X_WT").Eval(context)
         action = self.GetInputPort("actions").Eval(context)
-        state.get_mutable_abstract_state(self._desired).set_value(
-            integrate_twist(X_WD, action, X_WT, X_WO, self._scales))
+        X_WD = integrate_twist(X_WD, action, X_WT, X_WO, self._scales)
+        if self._shield is not None:
+            pairs = close_pairs(self.GetInputPort("query_object").Eval(context), self._human, self._robot,
+                                self._shield.horizon)
+            X_WD = shielded_pose(X_WO, X_WD, pairs, self._shield)
+        state.get_mutable_abstract_state(self._desired).set_value(X_WD)
 
     def _output(self, context, output) -> None:
         output.set_value(context.get_abstract_state(self._desired).get_value())
