@@ -1,13 +1,14 @@
 """Env steps per second of HandoverDrake-v0 for each fidelity, with 1 and 2 processes.
 
-    python benchmarks/env_speed.py [--steps 4000] [--dynamic-steps 100] [--repeats 1]
+    python benchmarks/env_speed.py [--steps 4000] [--dynamic-steps 100] [--repeats 1] [--shield MM]
 
 Random actions, episodes reset as they end (resets included, station construction
 excluded: each process builds the stations of all topologies first). 2 processes = an SB3
 SubprocVecEnv of 2 envs, steps counted over both. With ``--repeats N`` each configuration
 is measured N times (fresh envs each time, the configurations taking turns) and the table
 gives the median and the range: on a shared virtual machine one measurement can be off by
-half. Prints a table; the last line is a one-line summary (the medians).
+half. ``--shield MM`` adds the kinematic fidelity behind the clearance shield (1 process).
+Prints a table; the last line is a one-line summary (the medians).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 
-def _make(fidelity: str):
+def _make(fidelity: str, env_kwargs: dict):
     def factory():
         import gymnasium as gym
 
@@ -32,17 +33,17 @@ def _make(fidelity: str):
 
         from handover_drake.grasp.topologies import TOPOLOGIES
 
-        env = gym.make("HandoverDrake-v0", fidelity=fidelity)
+        env = gym.make("HandoverDrake-v0", fidelity=fidelity, **env_kwargs)
         for topology in TOPOLOGIES:  # build every station now, outside the timing
             env.unwrapped.backend_for(topology)
         return env
     return factory
 
 
-def steps_per_second(fidelity: str, processes: int, steps: int) -> float:
+def steps_per_second(fidelity: str, env_kwargs: dict, processes: int, steps: int) -> float:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    factories = [_make(fidelity) for _ in range(processes)]
+    factories = [_make(fidelity, env_kwargs) for _ in range(processes)]
     env = SubprocVecEnv(factories) if processes > 1 else DummyVecEnv(factories)
     try:
         env.seed(0)
@@ -61,23 +62,29 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=4000, help="kinematic steps per configuration")
     parser.add_argument("--dynamic-steps", type=int, default=100, help="dynamic steps per configuration")
     parser.add_argument("--repeats", type=int, default=1, help="measurements per configuration (median, range)")
+    parser.add_argument("--shield", type=float, metavar="MM", help="also the kinematic env behind the clearance shield")
     args = parser.parse_args()
     if args.repeats < 1:
         parser.error(f"--repeats must be >= 1, got {args.repeats}")
-    configurations = [(fidelity, processes, steps)
+    configurations = [(fidelity, fidelity, processes, steps)
                       for fidelity, steps in (("kinematic", args.steps), ("dynamic", args.dynamic_steps))
                       for processes in (1, 2)]
+    if args.shield is not None:
+        configurations.append(("kinematic+shield", "kinematic", 1, args.steps))
+    shielded = {} if args.shield is None else {"shield_margin": args.shield / 1000}
     rates = {configuration: [] for configuration in configurations}
     for _ in range(args.repeats):
         for configuration in configurations:
-            rates[configuration].append(steps_per_second(*configuration))
-    print(f"{'fidelity':<10} {'processes':>9} {'steps/s':>9} {'range':>11} {'per process':>12}")
+            name, fidelity, processes, steps = configuration
+            rates[configuration].append(steps_per_second(fidelity, shielded if "shield" in name else {}, processes,
+                                                         steps))
+    print(f"{'fidelity':<16} {'processes':>9} {'steps/s':>9} {'range':>11} {'per process':>12}")
     medians = []
-    for (fidelity, processes, _), measured in rates.items():
+    for (name, _, processes, _), measured in rates.items():
         median = float(np.median(measured))
-        medians.append((fidelity, processes, median))
+        medians.append((name, processes, median))
         spread = f"{min(measured):.0f}-{max(measured):.0f}"
-        print(f"{fidelity:<10} {processes:>9} {median:>9.0f} {spread:>11} {median / processes:>12.0f}")
+        print(f"{name:<16} {processes:>9} {median:>9.0f} {spread:>11} {median / processes:>12.0f}")
     print(f"summary ({args.repeats} run(s), medians): "
           + ", ".join(f"{f} x{p}: {r:.0f} steps/s" for f, p, r in medians))
 
