@@ -82,3 +82,15 @@ def test_behind_the_shield_the_straight_line_servo_reaches_wh_targets_it_touches
         assert _servo_episode(plain, seed)["status"] == "FAILURE_HUMAN_CONTACT"
         info = _servo_episode(shielded, seed)
         assert info["status"] == "SUCCESS" and info["contacts_so_far"] == 0
+
+
+def test_the_dynamic_shield_is_off_while_the_receivers_hand_closes_and_on_again_at_reset():
+    env = HandoverEnv(fidelity="dynamic", topologies=("wh",), shield_margin=0.001)
+    env.reset(seed=0)
+    twist = env.backend._twist
+    twist_context = lambda: twist.GetMyContextFromRoot(env.backend.simulator.get_context())  # noqa: E731
+    assert twist.HasInputPort("query_object") and twist_context().get_numeric_parameter(0)[0] == 1.0
+    env.backend.close_and_hold()
+    assert twist_context().get_numeric_parameter(0)[0] == 0.0
+    env.reset(seed=1)
+    assert twist_context().get_numeric_parameter(0)[0] == 1.0

@@ -137,6 +137,9 @@ class DynamicHandover:
     def close_and_hold(self, timing: TrialTiming = TrialTiming()) -> tuple[bool, float]:
         """Closes the receiver's hand (``timing.close`` s, the arm holding still), releases
         the grasp weld and simulates ``timing.hold`` s; returns (held, drift in metres of
-        the object in the hand frame; ``handover_trial.close_and_hold``)."""
+        the object in the hand frame; ``handover_trial.close_and_hold``). The clearance
+        shield, if any, is off from here to the next reset: the receiver's hand closing on
+        the object is the handover."""
         self.diagram.GetInputPort("actions").FixValue(self._context, np.zeros(6))
+        self._twist.set_shield_active(self._twist.GetMyMutableContextFromRoot(self._context), False)
         return close_and_hold(self.simulator, self.station, self._station_context, self.closed_posture, timing)

@@ -28,7 +28,7 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from handover_drake.pose_error import vector_length
 from handover_drake.systems.clearance_shield import ClearanceShield, close_pairs, shielded_pose
@@ -105,7 +105,10 @@ class TwistCommand(LeafSystem):
     by ``integrate_twist``; ``set_desired(context, X_WO)`` initialises it (at reset,
     to the object's pose). With a ``shield`` (``systems.clearance_shield``) the system also
     has the input ``query_object`` (the station's SceneGraph query) and each update is
-    shielded against the pairs of ``robot`` and ``human`` geometries (GeometryId sets).
+    shielded against the pairs of ``robot`` and ``human`` geometries (GeometryId sets) while
+    the context's parameter ``shield_active`` is on (the default): ``set_shield_active(context,
+    False)`` turns it off when the receiver's hand closes on the object, which the shield
+    would otherwise take for the robot closing in (the arm then follows the object).
     """
 
     def __init__(self, scales: TwistScales = TwistScales(), period: float = CONTROL_PERIOD,
@@ -118,6 +121,7 @@ class TwistCommand(LeafSystem):
         self.DeclareVectorInputPort("object_state", 13)
         if shield is not None:
             self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
+        self._shield_active = self.DeclareNumericParameter(BasicVector([1.0]))
         self._desired = self.DeclareAbstractState(AbstractValue.Make(RigidTransform()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareAbstractOutputPort("X_WO_desired", lambda: AbstractValue.Make(RigidTransform()),
@@ -126,13 +130,16 @@ class TwistCommand(LeafSystem):
     def set_desired(self, context, X_WO: RigidTransform) -> None:
         context.get_mutable_abstract_state(self._desired).set_value(X_WO)
 
+    def set_shield_active(self, context, active: bool) -> None:
+        context.get_mutable_numeric_parameter(self._shield_active).SetAtIndex(0, float(active))
+
     def _update(self, context, state) -> None:
         X_WD = context.get_abstract_state(self._desired).get_value()
         X_WO = pose_from_free_body_state(self.GetInputPort("object_state").Eval(context))
         X_WT = self.GetInputPort("X_WT").Eval(context)
         action = self.GetInputPort("actions").Eval(context)
         X_WD = integrate_twist(X_WD, action, X_WT, X_WO, self._scales)
-        if self._shield is not None:
+        if self._shield is not None and context.get_numeric_parameter(self._shield_active)[0]:
             pairs = close_pairs(self.GetInputPort("query_object").Eval(context), self._human, self._robot,
                                 self._shield.horizon)
             X_WD = shielded_pose(X_WO, X_WD, pairs, self._shield)
