@@ -66,21 +66,21 @@ def main() -> None:
     args = parser.parse_args()
     if args.repeats < 1:
         parser.error(f"--repeats must be >= 1, got {args.repeats}")
-    configurations = [(fidelity, fidelity, processes, steps)
+    # (name, fidelity, processes, steps, shield margin in m or None)
+    configurations = [(fidelity, fidelity, processes, steps, None)
                       for fidelity, steps in (("kinematic", args.steps), ("dynamic", args.dynamic_steps))
                       for processes in (1, 2)]
     if args.shield is not None:
-        configurations.append(("kinematic+shield", "kinematic", 1, args.steps))
-    shielded = {} if args.shield is None else {"shield_margin": args.shield / 1000}
+        configurations.append(("kinematic+shield", "kinematic", 1, args.steps, args.shield / 1000))
     rates = {configuration: [] for configuration in configurations}
     for _ in range(args.repeats):
         for configuration in configurations:
-            name, fidelity, processes, steps = configuration
-            rates[configuration].append(steps_per_second(fidelity, shielded if "shield" in name else {}, processes,
-                                                         steps))
+            _, fidelity, processes, steps, margin = configuration
+            env_kwargs = {} if margin is None else {"shield_margin": margin}
+            rates[configuration].append(steps_per_second(fidelity, env_kwargs, processes, steps))
     print(f"{'fidelity':<16} {'processes':>9} {'steps/s':>9} {'range':>11} {'per process':>12}")
     medians = []
-    for (name, _, processes, _), measured in rates.items():
+    for (name, _, processes, _, _), measured in rates.items():
         median = float(np.median(measured))
         medians.append((name, processes, median))
         spread = f"{min(measured):.0f}-{max(measured):.0f}"

@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
 
 POSITION_TOLERANCE = 0.015  # m, DESIGN.md §5
 ORIENTATION_TOLERANCE = 0.1  # rad per axis, DESIGN.md §5
@@ -34,6 +35,14 @@ def vector_length(v: np.ndarray) -> float:
     it (the same bits), without that function's overhead, which is most of the cost on a
     3-vector."""
     return math.sqrt(v.dot(v))
+
+
+def rotation_from_vector(rotation_vector: np.ndarray) -> RotationMatrix:
+    """The rotation of the rotation vector (axis * angle, rad); identity below 1e-12 rad."""
+    angle = vector_length(rotation_vector)
+    if angle < 1e-12:
+        return RotationMatrix()
+    return RotationMatrix(AngleAxis(angle, rotation_vector / angle))
 
 
 def within_tolerances(distance: float, orientation_error, position_tolerance: float = POSITION_TOLERANCE,

@@ -47,7 +47,7 @@ def add_handover_loop(builder: DiagramBuilder, station: HandoverStation, X_WT_po
         builder.Connect(station.GetOutputPort("query_object"), twist.GetInputPort("query_object"))
     observation = builder.AddNamedSystem("observation", HandoverObservation())
     contacts = builder.AddNamedSystem("human_hand_contacts", HumanHandContacts(
-        station.plant(), [handles.schunk], [handles.sawyer, handles.ar10, handles.object]))
+        plant, [handles.schunk], [handles.sawyer, handles.ar10, handles.object]))
     reward = builder.AddNamedSystem("reward", HandoverReward(weights))
     object_state = station.GetOutputPort("object.state")
     for system in (twist, observation, reward):

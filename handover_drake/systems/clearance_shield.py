@@ -31,10 +31,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.geometry import QueryObject
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.solvers import MathematicalProgram, Solve
+
+from handover_drake.pose_error import rotation_from_vector
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,4 @@ def shielded_pose(X_WO: RigidTransform, X_WD: RigidTransform, pairs: list[CloseP
     if not result.is_success():
         return X_WO
     dp, theta = np.split(result.GetSolution(motion), 2)
-    angle = float(np.sqrt(theta.dot(theta)))
-    R_step = RotationMatrix() if angle < 1e-12 else RotationMatrix(AngleAxis(angle, theta / angle))
-    return RigidTransform(R_step @ R_WO, p_WO + dp)
+    return RigidTransform(rotation_from_vector(theta) @ R_WO, p_WO + dp)

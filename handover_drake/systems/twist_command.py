@@ -30,7 +30,7 @@ from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from handover_drake.pose_error import vector_length
+from handover_drake.pose_error import rotation_from_vector, vector_length
 from handover_drake.systems.clearance_shield import ClearanceShield, close_pairs, shielded_pose
 from handover_drake.systems.handover_observation import pose_from_free_body_state
 
@@ -64,13 +64,6 @@ class TwistScales:
         return self.translation * min(1.0, max(distance / self.slowdown_radius, self.slowest))
 
 
-def _rotation(rotation_vector: np.ndarray) -> RotationMatrix:
-    angle = vector_length(rotation_vector)
-    if angle < 1e-12:
-        return RotationMatrix()
-    return RotationMatrix(AngleAxis(angle, rotation_vector / angle))
-
-
 def integrate_twist(X_WD: RigidTransform, action, X_WT: RigidTransform, X_WO: RigidTransform,
                     scales: TwistScales = TwistScales()) -> RigidTransform:
     """The next desired object pose: ``X_WD`` moved by the clipped ``action`` (in T; the
@@ -83,7 +76,7 @@ def integrate_twist(X_WD: RigidTransform, action, X_WT: RigidTransform, X_WO: Ri
     R_WO, p_WO = X_WO.rotation(), X_WO.translation()
     translation = scales.translation_step(vector_length(p_WO - X_WT.translation()))
     p_WD = X_WD.translation() + R_WT.multiply(translation * a[:3])
-    R_WD = _rotation(R_WT.multiply(scales.rotation * a[3:])) @ X_WD.rotation()
+    R_WD = rotation_from_vector(R_WT.multiply(scales.rotation * a[3:])) @ X_WD.rotation()
 
     lead_p, lead_r = scales.max_lead * translation, scales.max_lead * scales.rotation
     offset = p_WD - p_WO
