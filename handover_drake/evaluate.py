@@ -3,7 +3,7 @@
     python -m handover_drake.evaluate RUN_DIR [--trials 100] [--topologies wc wh ...]
                                       [--model best|final] [--seed 0] [--no-recording]
                                       [--workers 2] [--closing-gate 3] [--resume]
-                                      [--rerun TOPOLOGY ...] [--shield MM]
+                                      [--rerun TOPOLOGY ...] [--shield MM] [--no-baseline]
 
 For each topology, ``--trials`` seeded trials (trial i of topology t uses seed
 ``seed + 1000 * index(t) + i``: the same receivers, postures and starts for every
@@ -35,6 +35,8 @@ killed part-way goes on with ``--resume``.
 ``--shield MM`` runs both policies behind the clearance shield with that margin
 (``systems.clearance_shield``: the commanded pose may close in on the receiver's hand only
 by half the clearance left above the margin per step); without it, as the run trained.
+``--no-baseline`` runs the trained policy's trials only (half the time), without the
+scripted servo beside it.
 
 ``--fidelity kinematic`` runs the same trials in the training env's kinematic fidelity,
 without the physical closing check (a trial then succeeds when the object reaches the
@@ -75,6 +77,7 @@ CLOSING_GATE = 0.003  # m: the receiver's hand closes once the object is this cl
 DEFAULT_SCENARIO = "hydroelastic"
 POSITION_SWEEP = (0.003, 0.005, 0.007, 0.010, 0.015, 0.020, 0.030, 0.060)  # m, DESIGN.md §5
 ORIENTATION_SWEEP = (0.05, 0.1, 0.2)  # rad per axis
+SETTING_DEFAULTS = {"baseline": True}  # what results files written before a setting existed had
 
 
 def trial_seed(seed: int, topology: str, trial: int) -> int:
@@ -224,8 +227,12 @@ class TrialJob(NamedTuple):
     closing_gate: float
 
 
-def _policies(run_dir: Path, which: str) -> list:
-    return [load_trained_policy(run_dir, which), ScriptedServo()]
+def _policies(run_dir: Path, which: str, baseline: bool = True) -> list:
+    return [load_trained_policy(run_dir, which)] + ([ScriptedServo()] if baseline else [])
+
+
+def _setting(settings: dict, key: str):
+    return settings.get(key, SETTING_DEFAULTS.get(key))
 
 
 def _run_trials(run_dir: Path, which: str, policy_index: int, topology: str, indices: list[int], seed: int,
@@ -241,7 +248,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
              recordings: bool = True, out_dir: Path | None = None, progress: bool = True,
              workers: int = 1, fidelity: str = "dynamic", scenario: str = DEFAULT_SCENARIO,
              closing_gate: float = CLOSING_GATE, resume: bool = False, rerun=(),
-             shield_margin: float | None = None) -> dict:
+             shield_margin: float | None = None, baseline: bool = True) -> dict:
     """Evaluates the run's policy and the scripted baseline; returns the results dict.
     ``workers`` processes share the trials (jobs of at most ``JOB_TRIALS`` trials of one
     topology and policy); the recorded trial (the policy's first of each topology) runs in
@@ -249,7 +256,8 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
     takes the finished jobs from there (same settings only) and runs the rest; ``rerun``
     (topologies) takes them from ``results.json`` (same settings only) but for the trials
     of those topologies, and runs those. ``shield_margin`` (m) puts both policies behind the
-    clearance shield (None: the run's own env setting)."""
+    clearance shield (None: the run's own env setting); without ``baseline``, the scripted
+    servo's trials are left out."""
     import multiprocessing
 
     from tqdm import tqdm
@@ -266,7 +274,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
                          "(an interrupted rerun goes on with --resume alone)")
     run_dir = Path(run_dir)
     config = read_run_config(run_dir)
-    policies = _policies(run_dir, which)
+    policies = _policies(run_dir, which, baseline)
     env_kwargs = {k: v for k, v in config.env_kwargs.items() if k not in ("fidelity", "topologies", "meshcat",
                                                                          "terminate_on_success",
                                                                          "terminate_on_contact",
@@ -281,7 +289,7 @@ def evaluate(run_dir: Path, trials: int = 100, topologies=TOPOLOGIES, which: str
     settings = {"run_dir": str(run_dir), "model": which, "fidelity": fidelity, "trials_per_topology": trials,
                 "seed": seed, "scenario": scenario if fidelity == "dynamic" else None, "closing_gate": closing_gate,
                 "topologies": list(topologies), "recordings": recordings,
-                "shield_margin": env_kwargs.get("shield_margin")}
+                "shield_margin": env_kwargs.get("shield_margin"), "baseline": baseline}
     partial = out_dir / PARTIAL_FILE
     keys, recorded, jobs = _plan_jobs(topologies, len(policies), trials, recordings,
                                       (run_dir, which), (seed, env_kwargs, fidelity, closing_gate))
@@ -368,7 +376,7 @@ def _jobs_of_results(path: Path, settings: dict, keys: list[str], jobs: dict, po
         trials = results["trials"]
     except (ValueError, KeyError, TypeError) as error:
         raise ValueError(f"corrupt results {path}: {error}") from None
-    differing = sorted(k for k in settings if k != "recordings" and settings[k] != results.get(k))
+    differing = sorted(k for k in settings if k != "recordings" and settings[k] != _setting(results, k))
     if differing:
         raise ValueError(f"results {path} were made with other settings ({', '.join(differing)}); "
                          "rerun with the same arguments")
@@ -404,7 +412,8 @@ def _finished_jobs(partial: Path, settings: dict) -> dict:
         kept_settings, jobs = kept["settings"], kept["jobs"]
     except (ValueError, KeyError, TypeError) as error:
         raise ValueError(f"corrupt partial results {partial}: {error}; rerun without --resume") from None
-    differing = sorted(k for k in settings.keys() | kept_settings.keys() if settings.get(k) != kept_settings.get(k))
+    differing = sorted(k for k in settings.keys() | kept_settings.keys()
+                       if _setting(settings, k) != _setting(kept_settings, k))
     if differing:
         raise ValueError(f"partial results {partial} were made with other settings ({', '.join(differing)}); "
                          "rerun with the same arguments, or without --resume to start over")
@@ -435,11 +444,13 @@ def main(argv: list[str] | None = None) -> dict:
                              "keeping the others")
     parser.add_argument("--shield", type=float, metavar="MM",
                         help="run both policies behind the clearance shield with this margin (mm)")
+    parser.add_argument("--no-baseline", action="store_true",
+                        help="run the trained policy's trials only, without the scripted servo's")
     args = parser.parse_args(argv)
     return evaluate(args.run_dir, args.trials, args.topologies, args.model, args.seed,
                     not args.no_recording, args.out, not args.no_progress, args.workers, args.fidelity,
                     args.scenario, args.closing_gate / 1000, args.resume, tuple(args.rerun),
-                    None if args.shield is None else args.shield / 1000)
+                    None if args.shield is None else args.shield / 1000, not args.no_baseline)
 
 
 def _exit_on_sigterm(signum, frame):

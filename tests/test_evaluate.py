@@ -186,3 +186,28 @@ def test_shield_runs_both_policies_behind_the_clearance_shield_and_is_a_setting(
         evaluate_main([*arguments, "--rerun", "wh"])
     with pytest.raises(ValueError, match="clearance shield"):
         evaluate_main([*arguments, "--shield", "-1"])
+
+
+def test_no_baseline_runs_the_policy_alone_and_is_a_setting(tiny_run, tmp_path, monkeypatch):
+    import handover_drake.evaluate as evaluation
+
+    run_trials, policy_indices = evaluation._run_trials, []
+
+    def recorded(*job):
+        policy_indices.append(job[2])
+        return run_trials(*job)
+
+    monkeypatch.setattr(evaluation, "_run_trials", recorded)
+    arguments = [str(tiny_run), "--trials", "2", "--topologies", "wh", "--fidelity", "kinematic", "--no-progress",
+                 "--out", str(tmp_path)]
+    results = evaluate_main([*arguments, "--no-baseline"])
+    assert policy_indices == [0] and set(results["summary"]) == {"ppo (best_model.zip)"}
+    assert len(results["trials"]) == 2 and results["baseline"] is False
+    with pytest.raises(ValueError, match=r"other settings \(baseline\)"):
+        evaluate_main([*arguments, "--rerun", "wh"])
+    evaluate_main(arguments)
+    results_file = tmp_path / "results.json"
+    older = json.loads(results_file.read_text())
+    del older["baseline"]  # as written before the setting existed: with the baseline
+    results_file.write_text(json.dumps(older))
+    assert len(evaluate_main([*arguments, "--rerun", "wh"])["trials"]) == 4
