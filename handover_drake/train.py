@@ -44,6 +44,10 @@ PRESETS_FILE = Path(__file__).resolve().parent / "hyperparams" / "ppo.yml"
 CHECKPOINT_PREFIX = "rl_model"
 
 
+# subproc: one process per env (SubprocVecEnv); dummy: every env in the training process,
+# stepped in turn (DummyVecEnv): where the env step is cheap, the policy's forward pass and
+# SB3's bookkeeping per step cost more than the step, and n envs share them.
+VEC_ENVS = ("subproc", "dummy")
 IMITATION_KEYS = ("episodes", "epochs", "action_noise", "learning_rate", "freeze_actor_steps")
 
 
@@ -55,6 +59,8 @@ class TrainConfig:
     preset: str = "default"
     policy: str = "MlpPolicy"
     n_envs: int = 2
+    vec_env: str = "subproc"
+    n_eval_envs: int = 1
     total_timesteps: int = 400000
     total_episodes: int = 0
     learning_rate: float = 3.0e-4
@@ -79,10 +85,12 @@ class TrainConfig:
     def __post_init__(self):
         if self.total_episodes:
             self.total_timesteps = int(self.total_episodes) * MAX_EPISODE_STEPS
-        for name in ("n_envs", "total_timesteps", "n_steps", "batch_size", "n_epochs", "checkpoint_freq",
+        for name in ("n_envs", "n_eval_envs", "total_timesteps", "n_steps", "batch_size", "n_epochs", "checkpoint_freq",
                      "eval_freq", "n_eval_episodes"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"config: {name} must be >= 1, got {getattr(self, name)}")
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"config: vec_env must be one of {list(VEC_ENVS)}, got {self.vec_env!r}")
         if not 0 < self.gamma <= 1 or self.learning_rate <= 0:
             raise ValueError("config: need 0 < gamma <= 1 and learning_rate > 0")
         unknown = sorted(set(self.imitation) - set(IMITATION_KEYS))
@@ -126,9 +134,10 @@ def load_preset(preset: str, env_id: str = ENV_ID, presets_file: Path = PRESETS_
 
 def test_config(config: TrainConfig) -> TrainConfig:
     """``config`` shrunk to seconds: a few hundred steps, tiny rollouts and network."""
-    return dataclasses.replace(config, total_timesteps=256, total_episodes=0, n_steps=64, batch_size=32,
+    return dataclasses.replace(config, n_envs=min(config.n_envs, 2), total_timesteps=256, total_episodes=0,
+                               n_steps=128 // min(config.n_envs, 2), batch_size=32,
                                n_epochs=2, net_arch=[16, 16], checkpoint_freq=128, eval_freq=128,
-                               n_eval_episodes=1,
+                               n_eval_episodes=1, n_eval_envs=1,
                                env_kwargs={**config.env_kwargs, "max_episode_steps": 40},
                                imitation={**config.imitation, "episodes": 2, "epochs": 2, "freeze_actor_steps": 64}
                                if config.imitation else {})
@@ -172,10 +181,11 @@ class _EnvFactory:
 
 
 def _vec_env(config: TrainConfig, n_envs: int, rank_offset: int = 0, **env_overrides):
+    """``n_envs`` envs of ``config`` (ranks from ``rank_offset``), in ``config.vec_env``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     factories = [make_env_factory(config, rank_offset + i, **env_overrides) for i in range(n_envs)]
-    return SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
+    return SubprocVecEnv(factories) if n_envs > 1 and config.vec_env == "subproc" else DummyVecEnv(factories)
 
 
 def latest_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int] | None:
@@ -224,7 +234,7 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
 
     env = _vec_env(config, config.n_envs)
     # Evaluated on the real start distribution: no curriculum starts near the target.
-    eval_env = _vec_env(config, 1, rank_offset=1000, near_start_fraction=0.0)
+    eval_env = _vec_env(config, config.n_eval_envs, rank_offset=1000, near_start_fraction=0.0)
     checkpoint = latest_checkpoint(run_dir) if resume else None
     if resume and checkpoint is None and not (run_dir / "model.zip").is_file():
         raise FileNotFoundError(f"run folder {run_dir} has no checkpoint or model.zip to resume from")

@@ -34,6 +34,24 @@ def test_train_test_mode_writes_a_complete_run_folder(test_run):
     assert "--test" in (test_run / "command.txt").read_text()
 
 
+def test_vec_env_dummy_keeps_every_env_in_the_training_process(test_run):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from handover_drake.train import _vec_env
+
+    config = read_run_config(test_run)
+    assert (config.n_envs, config.vec_env) == (2, "dummy")  # the default preset, shrunk: its envs in-process
+    env = _vec_env(config, 2)
+    try:
+        assert isinstance(env, DummyVecEnv) and env.num_envs == 2
+        assert len({tuple(np.round(obs, 6)) for obs in env.reset()}) == 2  # two envs, two seeds
+    finally:
+        env.close()
+    assert load_preset("dynamic").vec_env == "subproc"  # the dynamic env is simulation-bound: a process per env
+    with pytest.raises(ValueError, match="vec_env must be one of"):
+        dataclasses.replace(config, vec_env="threads")
+
+
 def test_resume_continues_from_the_newest_checkpoint(test_run):
     from stable_baselines3 import PPO
 

@@ -3,6 +3,8 @@
 # episodes: total_timesteps = total_episodes * max_episode_steps (training episodes run to
 # the step limit, see handover_drake.envs.handover_env). Callback frequencies are in env
 # steps of all envs together (train.py divides them by n_envs for SB3).
+# vec_env: subproc (SubprocVecEnv, one process per env) or dummy (DummyVecEnv, every env in the
+# training process); n_eval_envs: the EvalCallback's envs (the same kind). n_steps is per env.
 HandoverDrake-v0:
   default:
     # Tuned for this task. PPO on eq. 2 alone learns the straight line to the target,
@@ -14,10 +16,17 @@ HandoverDrake-v0:
     # where a pinch does not hold a card; in 2 cm units 1 mm. A small network, large rollouts and batches and a short horizon (gamma 0.98 ~ 50
     # steps, about one approach) suit the dense reward.
     policy: MlpPolicy
-    n_envs: 1  # one process: on 2 cores a second env process was slower (benchmarks/env_speed.py)
+    # 8 envs in the training process (vec_env dummy), 128 steps each per rollout (1,024 as
+    # one env with 1,024 had): the kinematic step is cheap, and the policy's forward pass
+    # and SB3's bookkeeping, per step of all envs together, cost as much again (steady
+    # training 143 -> 218 steps/s on 2 loaded cores); a second env process was slower
+    # (benchmarks/env_speed.py).
+    n_envs: 8
+    vec_env: dummy
+    n_eval_envs: 6  # the 60 evaluation episodes, 10 per env
     total_timesteps: 600000
     learning_rate: 1.0e-4
-    n_steps: 1024
+    n_steps: 128
     batch_size: 256
     n_epochs: 10
     gamma: 0.98
@@ -61,6 +70,8 @@ HandoverDrake-v0:
     # model. No curriculum starts (kinematic only); a small learning rate keeps what the
     # kinematic run learned.
     n_envs: 2  # the dynamic env is simulation-bound: one process per core
+    vec_env: subproc
+    n_eval_envs: 1
     total_timesteps: 60000
     learning_rate: 3.0e-5
     n_steps: 512
