@@ -215,7 +215,7 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
           argv: list[str] | None = None) -> Path:
     """Trains (or resumes) in ``run_dir``; returns the path of the final model."""
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
     from handover_drake.imitation import FreezeActor
@@ -258,14 +258,14 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
             _clone_corridor_servo(config, model, env, run_dir, progress_bar)
 
     n = config.n_envs
+    frozen = int(config.imitation.get("freeze_actor_steps", 0)) if config.imitation and not config.init_from else 0
     callbacks = CallbackList([
-        *([FreezeActor(config.imitation.get("freeze_actor_steps", 0))] if config.imitation and not config.init_from
-          else []),
+        *([FreezeActor(frozen)] if frozen else []),
         CheckpointCallback(save_freq=max(config.checkpoint_freq // n, 1), save_path=str(run_dir / "checkpoints"),
                            name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=config.normalize),
-        EvalCallback(eval_env, best_model_save_path=str(run_dir), log_path=str(run_dir / "eval"),
-                     eval_freq=max(config.eval_freq // n, 1), n_eval_episodes=config.n_eval_episodes,
-                     deterministic=True, verbose=0),
+        evaluation_after(frozen)(eval_env, best_model_save_path=str(run_dir), log_path=str(run_dir / "eval"),
+                                 eval_freq=max(config.eval_freq // n, 1), n_eval_episodes=config.n_eval_episodes,
+                                 deterministic=True, verbose=0),
     ])
     remaining = config.total_timesteps - model.num_timesteps
     started = time.perf_counter()
@@ -281,6 +281,21 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
         eval_env.close()
     print(f"trained {model.num_timesteps} steps in {time.perf_counter() - started:.1f} s -> {run_dir}")
     return run_dir / "model.zip"
+
+
+def evaluation_after(start: int):
+    """An EvalCallback class that neither evaluates nor keeps a best model until ``start``
+    env steps: while the actor is frozen (``imitation.FreezeActor``) the policy is still the
+    cloned one (kept as ``pretrained.zip``), which would otherwise compete for the best model
+    and can win it on 60 noisy episodes (run v20: the clone at 50,000 steps, 72 % on wh in
+    the kinematic evaluation against the final model's 93 %)."""
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    class EvalAfter(EvalCallback):
+        def _on_step(self) -> bool:
+            return self.num_timesteps <= start or super()._on_step()
+
+    return EvalAfter
 
 
 def _new_model(config: TrainConfig, env, run_dir: Path):

@@ -52,6 +52,18 @@ def test_vec_env_dummy_keeps_every_env_in_the_training_process(test_run):
         dataclasses.replace(config, vec_env="threads")
 
 
+def test_no_evaluation_keeps_the_cloned_policy_as_best_while_the_actor_is_frozen(tmp_path):
+    from handover_drake.train import test_config, train
+
+    config = test_config(load_preset("default"))
+    config = dataclasses.replace(config, n_envs=1, n_steps=64, eval_freq=64,
+                                 imitation={**config.imitation, "freeze_actor_steps": 128})
+    train(config, tmp_path, progress_bar=False)
+    evaluated = np.load(tmp_path / "eval" / "evaluations.npz")["timesteps"]
+    assert list(evaluated) == [192, 256]  # not at 64 and 128: the actor was frozen until then
+    assert (tmp_path / "best_model.zip").is_file()
+
+
 def test_resume_continues_from_the_newest_checkpoint(test_run):
     from stable_baselines3 import PPO
 

@@ -18,9 +18,9 @@ HandoverDrake-v0:
     policy: MlpPolicy
     # 8 envs in the training process (vec_env dummy), 128 steps each per rollout (1,024 as
     # one env with 1,024 had): the kinematic step is cheap, and the policy's forward pass
-    # and SB3's bookkeeping, per step of all envs together, cost as much again (steady
-    # training 143 -> 218 steps/s on 2 loaded cores); a second env process was slower
-    # (benchmarks/env_speed.py).
+    # and SB3's bookkeeping, per step of all envs together, cost as much again
+    # (`benchmarks/train_speed.py`: 73 -> 138 steps/s, 1 -> 8 envs, on 2 cores busy with
+    # an evaluation as well); a second env process was slower (benchmarks/env_speed.py).
     n_envs: 8
     vec_env: dummy
     n_eval_envs: 6  # the 60 evaluation episodes, 10 per env
