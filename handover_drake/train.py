@@ -258,14 +258,14 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
             _clone_corridor_servo(config, model, env, run_dir, progress_bar)
 
     n = config.n_envs
-    frozen = int(config.imitation.get("freeze_actor_steps", 0)) if config.imitation and not config.init_from else 0
+    frozen_steps = int(config.imitation.get("freeze_actor_steps", 0)) if config.imitation and not config.init_from else 0
     callbacks = CallbackList([
-        *([FreezeActor(frozen)] if frozen else []),
+        *([FreezeActor(frozen_steps)] if frozen_steps else []),
         CheckpointCallback(save_freq=max(config.checkpoint_freq // n, 1), save_path=str(run_dir / "checkpoints"),
                            name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=config.normalize),
-        evaluation_after(frozen)(eval_env, best_model_save_path=str(run_dir), log_path=str(run_dir / "eval"),
-                                 eval_freq=max(config.eval_freq // n, 1), n_eval_episodes=config.n_eval_episodes,
-                                 deterministic=True, verbose=0),
+        evaluation_after(frozen_steps)(eval_env, best_model_save_path=str(run_dir),
+                                       log_path=str(run_dir / "eval"), eval_freq=max(config.eval_freq // n, 1),
+                                       n_eval_episodes=config.n_eval_episodes, deterministic=True, verbose=0),
     ])
     remaining = config.total_timesteps - model.num_timesteps
     started = time.perf_counter()
