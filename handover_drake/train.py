@@ -133,9 +133,11 @@ def load_preset(preset: str, env_id: str = ENV_ID, presets_file: Path = PRESETS_
 
 
 def test_config(config: TrainConfig) -> TrainConfig:
-    """``config`` shrunk to seconds: a few hundred steps, tiny rollouts and network."""
-    return dataclasses.replace(config, n_envs=min(config.n_envs, 2), total_timesteps=256, total_episodes=0,
-                               n_steps=128 // min(config.n_envs, 2), batch_size=32,
+    """``config`` shrunk to seconds: a few hundred steps, tiny rollouts (128 steps of at most
+    2 envs) and network."""
+    n_envs = min(config.n_envs, 2)
+    return dataclasses.replace(config, n_envs=n_envs, total_timesteps=256, total_episodes=0,
+                               n_steps=128 // n_envs, batch_size=32,
                                n_epochs=2, net_arch=[16, 16], checkpoint_freq=128, eval_freq=128,
                                n_eval_episodes=1, n_eval_envs=1,
                                env_kwargs={**config.env_kwargs, "max_episode_steps": 40},
