@@ -9,7 +9,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from handover_drake.envs.handover_env import HandoverEnv
 from handover_drake.envs.registration import ENV_ID, MAX_EPISODE_STEPS, register_envs
-from handover_drake.pose_error import within_tolerances
+from handover_drake.pose_error import pose_error, within_tolerances
 from handover_drake.systems.handover_reward import (
     DEFAULT_ALPHA,
     DEFAULT_ANGLE_SCALE,
@@ -211,6 +211,15 @@ def test_kinematic_arm_lags_as_the_dynamic_one():
     np.testing.assert_allclose(moved[1.0], [0.01, 0.02, 0.03], atol=5e-4)
     with pytest.raises(ValueError, match="arm_response"):
         HandoverEnv(arm_response=0.0)
+
+
+def test_a_curriculum_start_puts_the_object_at_its_drawn_pose_in_front_of_the_hand():
+    # The start's IK stops once converged (kinematic.IK_TOLERANCE), well before its 80 iterations.
+    env = HandoverEnv(topologies=("wp", "wt"), near_start_fraction=1.0)
+    for seed in range(4):
+        env.reset(seed=seed)
+        distance, rotation_error = pose_error(env.backend.X_WO, env.backend.X_WT @ env.episode.X_TO_start)
+        assert distance < 1e-8 and np.abs(rotation_error).max() < 1e-8
 
 
 def test_a_receiver_with_no_room_for_the_object_can_be_redrawn():

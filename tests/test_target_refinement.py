@@ -34,12 +34,13 @@ from handover_drake.hand.keypoints import KEYPOINT_INDEX
 
 def test_object_shapes_come_from_their_sdf():
     ball = object_sdf("ball")  # sphere, radius 35 mm
-    np.testing.assert_allclose(ball(np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]])), [-0.035, 0.015])
+    np.testing.assert_allclose(ball(*np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]]).T), [-0.035, 0.015])
     bar = object_sdf("handle_bar")  # cylinder along z, radius 15 mm, length 160 mm
-    np.testing.assert_allclose(bar(np.array([[0.02, 0.0, 0.0], [0.0, 0.0, 0.09], [0.0, 0.0, 0.0]])),
+    np.testing.assert_allclose(bar(*np.array([[0.02, 0.0, 0.0], [0.0, 0.0, 0.09], [0.0, 0.0, 0.0]]).T),
                                [0.005, 0.01, -0.015])
     card = object_sdf("card")  # box 45 x 4 x 70 mm
-    np.testing.assert_allclose(card(np.array([[0.0, 0.01, 0.0], [0.0, 0.0, 0.0]])), [0.008, -0.002])
+    np.testing.assert_allclose(card(*np.array([[0.0, 0.01, 0.0], [0.0, 0.0, 0.0], [0.03, 0.0, 0.04]]).T),
+                               [0.008, -0.002, np.hypot(0.0075, 0.005)])
 
 
 def _hand_far_away():

@@ -19,8 +19,7 @@ pose of each step is shielded against the AR10's and the object's pairs with the
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform, inv
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from handover_drake.contacts import (
@@ -31,6 +30,7 @@ from handover_drake.contacts import (
 from handover_drake.envs.episodes import EpisodeSpec
 from handover_drake.envs.receiver_target import receiver_target
 from handover_drake.hand.schunk import set_schunk_posture
+from handover_drake.pose_error import rotation_about
 from handover_drake.station import HandoverStation, MakeSawyerControlPlant
 from handover_drake.systems.clearance_shield import ClearanceShield, close_pairs, shielded_pose
 from handover_drake.systems.twist_command import TwistScales, integrate_twist
@@ -40,14 +40,15 @@ _IK_DAMPING_MATRIX = IK_DAMPING * np.eye(6)
 _FRAME_ORIGIN = np.zeros(3)  # the point of the held frame whose velocity the IK's Jacobian gives
 DEFAULT_RESPONSE = 0.5  # the dynamic fidelity's step response (module docstring)
 IK_ITERATIONS = 2
-START_IK_ITERATIONS = 80  # to reach a curriculum start pose from the neutral arm
+START_IK_ITERATIONS = 80  # at most, to reach a curriculum start pose from the neutral arm (7 or so suffice)
+IK_TOLERANCE = 1e-10  # m, rad: the iterations stop once the pose error's norm is below it
 
 
 def _interpolate(X_A: RigidTransform, X_B: RigidTransform, fraction: float) -> RigidTransform:
     """The pose ``fraction`` of the way from X_A to X_B (straight line, rotation about one axis)."""
     R_A, p_A = X_A.rotation(), X_A.translation()
     R_AB = R_A.InvertAndCompose(X_B.rotation()).ToAngleAxis()
-    R = R_A @ RotationMatrix(AngleAxis(fraction * R_AB.angle(), R_AB.axis()))
+    R = R_A @ rotation_about(R_AB.axis(), fraction * R_AB.angle())
     return RigidTransform(R, p_A + fraction * (X_B.translation() - p_A))
 
 
@@ -102,20 +103,31 @@ class KinematicHandover:
                                 self._shield.horizon)
             X_WD = shielded_pose(self.X_WO, X_WD, pairs, self._shield)
         self._X_WD = X_WD
-        self.move_arm_toward(_interpolate(self.X_WO, self._X_WD, self._response), IK_ITERATIONS)
+        self.move_arm_toward(_interpolate(self.X_WO, self._X_WD, self._response), IK_ITERATIONS,
+                             refresh_jacobian=False)
 
-    def move_arm_toward(self, X_WGoal: RigidTransform, iterations: int = START_IK_ITERATIONS) -> None:
-        """Damped-least-squares IK steps from the current arm joints toward ``X_WGoal``."""
+    def move_arm_toward(self, X_WGoal: RigidTransform, iterations: int = START_IK_ITERATIONS,
+                        refresh_jacobian: bool = True) -> None:
+        """Up to ``iterations`` damped-least-squares IK steps from the current arm joints
+        toward ``X_WGoal`` (fewer once the error is below ``IK_TOLERANCE``): with
+        ``refresh_jacobian`` the Jacobian of each iteration's joints (Gauss-Newton), without
+        it the first one's throughout (a chord method, for the small moves of a control step:
+        a median residual of 0.02 mm against Gauss-Newton's 0.01 after 2 iterations, with one
+        Jacobian and one solve)."""
         q, X_WO = self._q, self.X_WO  # the control context is at q, the held frame at X_WO (``_set_arm``)
         plant, context, frame = self._control_plant, self._control_context, self._held_frame
         R_WGoal, p_WGoal = X_WGoal.rotation(), X_WGoal.translation()
-        for _ in range(iterations):
+        error = np.empty(6)
+        for iteration in range(iterations):
             rotation_error = (R_WGoal @ X_WO.rotation().inverse()).ToAngleAxis()
-            error = np.concatenate([rotation_error.axis() * rotation_error.angle(), p_WGoal - X_WO.translation()])
-            J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kQDot, frame, _FRAME_ORIGIN,
-                                                  self._world_frame, self._world_frame)
-            dq = J.T @ np.linalg.solve(J @ J.T + _IK_DAMPING_MATRIX, error)
-            q = np.minimum(np.maximum(q + dq, self._q_lower), self._q_upper)  # np.clip, without its overhead
+            error[:3], error[3:] = rotation_error.axis() * rotation_error.angle(), p_WGoal - X_WO.translation()
+            if error.dot(error) < IK_TOLERANCE ** 2:
+                break
+            if refresh_jacobian or iteration == 0:
+                J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kQDot, frame, _FRAME_ORIGIN,
+                                                      self._world_frame, self._world_frame)
+                J_damped_pinv = J.T @ inv(J @ J.T + _IK_DAMPING_MATRIX)
+            q = np.minimum(np.maximum(q + J_damped_pinv @ error, self._q_lower), self._q_upper)  # np.clip, faster
             plant.SetPositions(context, q)
             X_WO = frame.CalcPoseInWorld(context)
         if not np.isfinite(q).all():

@@ -123,36 +123,41 @@ TILT_STEP = np.deg2rad(5.0)
 SEAT_MARGIN = 0.001  # m: the clearance to the hand model a seated target keeps
 _POINTS_PER_BONE = 8
 _CHUNK = 512  # candidate shifts evaluated at once
+_CHUNK_POINTS = 16384  # shifted points a signed distance evaluates at once (a few arrays fit in L2)
 _THUMB_TIP = FINGERTIPS["thumb"]
 
 
 def _shape_sdf(shape):
-    """A vectorised signed distance (m) of points (N, 3) in the object frame to ``shape``."""
+    """A vectorised signed distance (m) to ``shape`` of the points whose object-frame
+    coordinates are the arrays ``x, y, z`` (one shape, contiguous: a coordinate per array
+    rather than points (N, 3), whose columns are strided): an array of that shape."""
     if isinstance(shape, Sphere):
         radius = shape.radius()
-        return lambda p: np.linalg.norm(p, axis=1) - radius
+        return lambda x, y, z: np.sqrt(x * x + y * y + z * z) - radius
     if isinstance(shape, Cylinder):
         radius, half_length = shape.radius(), 0.5 * shape.length()
 
-        def cylinder(p):
-            radial = np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2) - radius
-            axial = np.abs(p[:, 2]) - half_length
+        def cylinder(x, y, z):
+            radial = np.sqrt(x * x + y * y) - radius
+            axial = np.abs(z) - half_length
             outside = np.sqrt(np.maximum(radial, 0.0) ** 2 + np.maximum(axial, 0.0) ** 2)
             return np.minimum(np.maximum(radial, axial), 0.0) + outside
         return cylinder
     if isinstance(shape, Box):
-        half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+        half_x, half_y, half_z = 0.5 * shape.width(), 0.5 * shape.depth(), 0.5 * shape.height()
 
-        def box(p):
-            q = np.abs(p) - half
-            return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+        def box(x, y, z):
+            qx, qy, qz = np.abs(x) - half_x, np.abs(y) - half_y, np.abs(z) - half_z
+            ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
+            return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
         return box
     raise ValueError(f"target refinement knows spheres, cylinders and boxes, not {type(shape).__name__}")
 
 
 @cache
 def object_sdf(object_name: str):
-    """The signed distance function of the collision shape of ``models/sdf/objects/<name>.sdf``."""
+    """The signed distance function of the collision shape of ``models/sdf/objects/<name>.sdf``
+    (``_shape_sdf``: a function of the coordinate arrays x, y, z)."""
     plant = MultibodyPlant(0.0)
     scene_graph = SceneGraph()
     plant.RegisterAsSourceForSceneGraph(scene_graph)
@@ -228,14 +233,22 @@ def hand_model(keypoints: np.ndarray, palm_depth: float = PALM_DEPTH,
             np.concatenate([np.full(len(points), radius) for points, radius in parts]))
 
 
-def _clearances(p_OP: np.ndarray, radii: np.ndarray, sdf) -> np.ndarray:
-    """The clearance (m) of the object to the balls of ``radii`` (M,) around each of K sets
-    of hand points (K, M, 3) in the object frame: (K,)."""
-    return (sdf(p_OP.reshape(-1, 3)).reshape(len(p_OP), -1) - radii).min(axis=1)
+def _shifted_clearances(p_TP: np.ndarray, shifts: np.ndarray, radii: np.ndarray, sdf) -> np.ndarray:
+    """The clearance (m) to the balls of ``radii`` (M,) around the hand points ``p_TP`` (M, 3,
+    in T) of the object at T moved by each of ``shifts`` (K, 3, in T): (K,). The object
+    frame's points are p_TP - shift, evaluated a chunk of shifts at a time."""
+    clearances = np.empty(len(shifts))
+    chunk = max(_CHUNK_POINTS // len(p_TP), 1)
+    for start in range(0, len(shifts), chunk):
+        moves = shifts[start:start + chunk]
+        x, y, z = (p_TP[:, axis] - moves[:, axis, None] for axis in range(3))
+        clearances[start:start + chunk] = (sdf(x, y, z) - radii).min(axis=1)
+    return clearances
 
 
 def _clearance(X_WO: RigidTransform, p_WP: np.ndarray, radii: np.ndarray, sdf) -> float:
-    return float(_clearances(X_WO.inverse().multiply(p_WP.T).T[None], radii, sdf)[0])
+    x, y, z = X_WO.inverse().multiply(p_WP.T)  # the points in the object frame, a row per coordinate
+    return float((sdf(x, y, z) - radii).min())
 
 
 def keypoint_clearance(X_WO: RigidTransform, keypoints: np.ndarray, object_name: str) -> float:
@@ -278,7 +291,7 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str, margin: flo
     p_TP = X_WT.inverse().multiply(p_WP.T).T
     best, best_clearance = shifts[0], -np.inf
     for chunk in np.array_split(shifts, max(len(shifts) // _CHUNK, 1)):
-        clearances = _clearances(p_TP[None, :, :] - chunk[:, None, :], radii, sdf)  # the object at T moved by each shift
+        clearances = _shifted_clearances(p_TP, chunk, radii, sdf)
         clear = np.flatnonzero(clearances >= margin)
         if clear.size:
             return X_WT @ RigidTransform(chunk[clear[0]])
@@ -343,12 +356,12 @@ def _nearest_seat(X_WT: RigidTransform, hand, palm, sdf, shifts: np.ndarray, gap
     (p_WP, radii), (p_WPalm, palm_radii) = hand, palm
     X_TW = X_WT.inverse()
     p_TP, p_TPalm = X_TW.multiply(p_WP.T).T, X_TW.multiply(p_WPalm.T).T
-    gaps = _clearances(p_TPalm[None] - shifts[:, None], palm_radii, sdf)
+    gaps = _shifted_clearances(p_TPalm, shifts, palm_radii, sdf)
     nearer = np.flatnonzero((gaps >= gap) & (gaps < gaps[0]))  # shifts[0] is no move
     levels = np.round(gaps[nearer] / STEP)
     for level in np.unique(levels):  # nearest the palm first; the hand's clearance only where needed
         at = nearer[levels == level]  # in the order of ``shifts``: the nearest move first
-        clear = _clearances(p_TP[None] - shifts[at][:, None], radii, sdf) >= margin
+        clear = _shifted_clearances(p_TP, shifts[at], radii, sdf) >= margin
         if clear.any():
             k = at[np.argmax(clear)]
             return X_WT @ RigidTransform(shifts[k]), float(gaps[k])

@@ -20,9 +20,9 @@ DEFAULT_ALPHA = 0.5: one contact point costs half of a perfectly met term.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
@@ -60,9 +60,7 @@ def handover_reward(distance: float, rotation_error, contact_count: int,
     """Eq. 2 from the distance d (m), the rotation vector (h, l, k) (rad) and n_c."""
     h, l, k = (abs(float(v)) / weights.angle_scale for v in rotation_error)
     d = abs(distance) / weights.distance_scale
-    alpha = weights.alpha
-    return float(np.exp(-d) + np.exp(-h) + np.exp(-l) + np.exp(-k)
-                 - alpha * contact_count)
+    return math.exp(-d) + math.exp(-h) + math.exp(-l) + math.exp(-k) - weights.alpha * contact_count
 
 
 class HumanHandContacts(LeafSystem):

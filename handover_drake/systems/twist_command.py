@@ -24,13 +24,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from handover_drake.pose_error import rotation_from_vector, vector_length
+from handover_drake.pose_error import rotation_about, rotation_from_vector, vector_length
 from handover_drake.systems.clearance_shield import ClearanceShield, close_pairs, shielded_pose
 from handover_drake.systems.handover_observation import pose_from_free_body_state
 
@@ -72,11 +71,11 @@ def integrate_twist(X_WD: RigidTransform, action, X_WT: RigidTransform, X_WO: Ri
     a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)  # np.clip, without its overhead
     if a.shape != (ACTION_SIZE,) or not np.isfinite(a).all():
         raise ValueError(f"action must be 6 finite numbers, got {action!r}")
-    R_WT = X_WT.rotation()
+    R_WT = X_WT.rotation().matrix()  # a 3x3 array: ``@`` on it skips RotationMatrix.multiply's wrapper
     R_WO, p_WO = X_WO.rotation(), X_WO.translation()
     translation = scales.translation_step(vector_length(p_WO - X_WT.translation()))
-    p_WD = X_WD.translation() + R_WT.multiply(translation * a[:3])
-    R_WD = rotation_from_vector(R_WT.multiply(scales.rotation * a[3:])) @ X_WD.rotation()
+    p_WD = X_WD.translation() + R_WT @ (translation * a[:3])
+    R_WD = rotation_from_vector(R_WT @ (scales.rotation * a[3:])) @ X_WD.rotation()
 
     lead_p, lead_r = scales.max_lead * translation, scales.max_lead * scales.rotation
     offset = p_WD - p_WO
@@ -85,7 +84,7 @@ def integrate_twist(X_WD: RigidTransform, action, X_WT: RigidTransform, X_WO: Ri
         p_WD = p_WO + offset * (lead_p / lead)
     R_OD = R_WO.InvertAndCompose(R_WD).ToAngleAxis()
     if R_OD.angle() > lead_r:
-        R_WD = R_WO @ RotationMatrix(AngleAxis(lead_r, R_OD.axis()))
+        R_WD = R_WO @ rotation_about(R_OD.axis(), lead_r)
     return RigidTransform(R_WD, p_WD)
 
 
