@@ -2,8 +2,9 @@
 
 Per control step the action moves the desired object pose (``integrate_twist``), a
 damped-least-squares differential IK step on the Sawyer control plant (the arm alone,
-with the held object's frame) moves the 7 joints toward it, clipped to the joint
-limits, and the object follows the flange rigidly (it is held). The arm covers the
+with the held object's frame; two iterations with the Jacobian of the first) moves the 7
+joints toward it, clipped to the joint limits, and the object follows the flange rigidly
+(it is held). The arm covers the
 fraction ``response`` of the way from the current to the desired pose in one step: a
 first-order lag, which with the default 0.5 reproduces the dynamic fidelity's step
 response (constant full-speed action: 5.1, 12.9, 22.1, 31.1, 41.1 mm after 1..5 steps
