@@ -33,15 +33,15 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 from pydrake.math import RigidTransform  # noqa: E402
 
-from handover_drake.envs.handover_env import HandoverEnv  # noqa: E402
 from handover_drake.grasp.target_refinement import (  # noqa: E402
     LATERAL_REACH,
     PALM_DEPTH,
     PALM_RADIAL_EXTENT,
     refined_object_pose,
 )
-from handover_drake.grasp.topologies import TOPOLOGIES, get_topology  # noqa: E402
-from handover_drake.object_holds import approach_direction  # noqa: E402
+from handover_drake.hand.topologies import TOPOLOGIES, get_topology  # noqa: E402
+from handover_drake.rl.envs.handover_env import HandoverEnv  # noqa: E402
+from handover_drake.station.object_holds import approach_direction  # noqa: E402
 
 PLACING_IK_ITERATIONS = 300
 STILL_STEPS = 5  # 0.5 s

@@ -30,8 +30,7 @@ def _make(fidelity: str, env_kwargs: dict):
         import gymnasium as gym
 
         import handover_drake  # noqa: F401
-
-        from handover_drake.grasp.topologies import TOPOLOGIES
+        from handover_drake.hand.topologies import TOPOLOGIES
 
         env = gym.make("HandoverDrake-v0", fidelity=fidelity, **env_kwargs)
         for topology in TOPOLOGIES:  # build every station now, outside the timing

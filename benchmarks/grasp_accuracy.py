@@ -20,11 +20,19 @@ import numpy as np
 import torch
 
 from handover_drake.grasp.classifier import GraspClassifier
-from handover_drake.grasp.dataset import make_dataset
-from handover_drake.grasp.schunk_data import SCHUNK_TEST_SEED, schunk_waiting_keypoints
-from handover_drake.grasp.topologies import TOPOLOGIES
-from handover_drake.grasp.train import (TrainConfig, leave_individuals_out, plot_confusion_matrix,
-                                        random_split_protocol, scores)
+from handover_drake.grasp.training.dataset import make_dataset
+from handover_drake.grasp.training.schunk_data import (
+    SCHUNK_TEST_SEED,
+    schunk_waiting_keypoints,
+)
+from handover_drake.grasp.training.train import (
+    TrainConfig,
+    leave_individuals_out,
+    plot_confusion_matrix,
+    random_split_protocol,
+    scores,
+)
+from handover_drake.hand.topologies import TOPOLOGIES
 
 
 def latency_ms(classifier: GraspClassifier, keypoints: np.ndarray, repeats: int) -> float:

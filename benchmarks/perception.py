@@ -76,11 +76,15 @@ def _valid_joints(ann: dict) -> np.ndarray:
 
 def benchmark_mediapipe(photos: Path, repeats: int) -> dict:
     """MediaPipe on the real photos; {} with a note when the extra or the photos are missing."""
+    from handover_drake.grasp.recognition import GraspRecognizer
     from handover_drake.perception.detector import CameraIntrinsics
     from handover_drake.perception.image_io import load_rgb
     from handover_drake.perception.lifting import mirror_to_right_hand
-    from handover_drake.perception.mediapipe_detector import ATTEMPTS, MediaPipeHandDetector, MediaPipeUnavailableError
-    from handover_drake.recognize import GraspRecognizer
+    from handover_drake.perception.mediapipe_detector import (
+        ATTEMPTS,
+        MediaPipeHandDetector,
+        MediaPipeUnavailableError,
+    )
 
     images = sorted((photos / "images").glob("*.jpg"))
     if not images:
@@ -191,7 +195,10 @@ def benchmark_ground_truth(photos: Path, repeats: int) -> dict:
     from pydrake.math import RigidTransform
     from pydrake.multibody.plant import MultibodyPlant
 
-    from handover_drake.perception.ground_truth import GroundTruthHandDetector, KeypointNoise
+    from handover_drake.perception.ground_truth import (
+        GroundTruthHandDetector,
+        KeypointNoise,
+    )
 
     plant = MultibodyPlant(0.002)
     model = add_schunk_hand(plant)
@@ -217,9 +224,12 @@ def benchmark_rendered(photos: Path, repeats: int, renders: int = 200) -> dict:
     from handover_drake.hand.schunk import set_schunk_posture
     from handover_drake.hand.schunk_postures import sample_posture
     from handover_drake.perception.detector import CameraIntrinsics
-    from handover_drake.perception.rendered_hand_detector import RenderedHandDetector, hand_viewing_camera
-    from handover_drake.scenario import LoadScenario
-    from handover_drake.station import MakeHandoverStation
+    from handover_drake.perception.rendered_hand_detector import (
+        RenderedHandDetector,
+        hand_viewing_camera,
+    )
+    from handover_drake.station.builder import MakeHandoverStation
+    from handover_drake.station.scenario import LoadScenario
 
     scenario = LoadScenario(scenario_name="with_camera").replace(target_from_keypoints=False)
     X_WHand = scenario.X_WHand.GetDeterministicValue()

@@ -20,10 +20,14 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from handover_drake.envs.handover_env import HandoverEnv  # noqa: E402
-from handover_drake.evaluate import trial_seed  # noqa: E402
-from handover_drake.grasp.topologies import TOPOLOGIES  # noqa: E402
-from handover_drake.systems.ppo_policy_controller import MODEL_FILES, ScriptedServo, load_trained_policy  # noqa: E402
+from handover_drake.control.ppo_policy_controller import (  # noqa: E402
+    MODEL_FILES,
+    ScriptedServo,
+    load_trained_policy,
+)
+from handover_drake.evaluation.runner import trial_seed  # noqa: E402
+from handover_drake.hand.topologies import TOPOLOGIES  # noqa: E402
+from handover_drake.rl.envs.handover_env import HandoverEnv  # noqa: E402
 
 
 def rest_distance(env: HandoverEnv, policy, seed: int) -> float | None:

@@ -13,14 +13,14 @@ from __future__ import annotations
 import argparse
 import time
 
+from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
-from pydrake.common.value import AbstractValue
 
-from handover_drake.object_holds import AR10_PRESENT_POSTURE
-from handover_drake.scenario import LoadScenario
-from handover_drake.station import MakeHandoverStation, schunk_waiting_positions
+from handover_drake.station.builder import MakeHandoverStation, schunk_waiting_positions
+from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
+from handover_drake.station.scenario import LoadScenario
 
 
 def real_time_factor(contact_model: str, camera: bool, seconds: float) -> float:

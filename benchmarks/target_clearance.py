@@ -18,10 +18,10 @@ import argparse
 
 import numpy as np
 
-from handover_drake.envs.handover_env import HandoverEnv
-from handover_drake.evaluate import trial_seed
+from handover_drake.evaluation.runner import trial_seed
 from handover_drake.grasp.pose_estimation import estimate_object_pose
-from handover_drake.grasp.topologies import TOPOLOGIES
+from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.rl.envs.handover_env import HandoverEnv
 
 
 def main() -> None:

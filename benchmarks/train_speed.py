@@ -33,8 +33,8 @@ ROLLOUT = 1024  # steps per PPO update, as the default preset
 def steps_per_second(envs: int, steps: int) -> float:
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from handover_drake.grasp.topologies import TOPOLOGIES
-    from handover_drake.train import _new_model, _vec_env, load_preset
+    from handover_drake.hand.topologies import TOPOLOGIES
+    from handover_drake.rl.training import _new_model, _vec_env, load_preset
 
     config = dataclasses.replace(load_preset("default"), n_envs=envs, vec_env="dummy", n_steps=ROLLOUT // envs)
     env = VecNormalize(_vec_env(config, envs), gamma=config.gamma)

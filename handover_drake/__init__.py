@@ -2,4 +2,4 @@
 
 __version__ = "0.1.0"
 
-from handover_drake.envs.registration import register_envs; register_envs()  # noqa: E402,E702
+from handover_drake.rl.envs.registration import register_envs; register_envs()  # noqa: E402,E702

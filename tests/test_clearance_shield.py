@@ -5,9 +5,13 @@ import pytest
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 
-from handover_drake.envs.handover_env import HandoverEnv
-from handover_drake.envs.registration import MAX_EPISODE_STEPS
-from handover_drake.systems.clearance_shield import ClearanceShield, ClosePair, shielded_pose
+from handover_drake.control.clearance_shield import (
+    ClearanceShield,
+    ClosePair,
+    shielded_pose,
+)
+from handover_drake.rl.envs.handover_env import HandoverEnv
+from handover_drake.rl.envs.registration import MAX_EPISODE_STEPS
 
 SHIELD = ClearanceShield(margin=0.001, rate=0.5)
 X_WO = RigidTransform(np.array([0.5, 0.0, 1.0]))
@@ -73,6 +77,7 @@ def _servo_episode(env: HandoverEnv, seed: int) -> dict:
             return info
 
 
+@pytest.mark.slow
 def test_behind_the_shield_the_straight_line_servo_reaches_wh_targets_it_touches_without():
     # wh seeds 0 and 6: the straight line to the target runs into the receiver's fingers.
     plain = HandoverEnv(topologies=("wh",), terminate_on_success=True, terminate_on_contact=True)
@@ -84,6 +89,7 @@ def test_behind_the_shield_the_straight_line_servo_reaches_wh_targets_it_touches
         assert info["status"] == "SUCCESS" and info["contacts_so_far"] == 0
 
 
+@pytest.mark.slow
 def test_the_dynamic_shield_is_off_while_the_receivers_hand_closes_and_on_again_at_reset():
     env = HandoverEnv(fidelity="dynamic", topologies=("wh",), shield_margin=0.001)
     env.reset(seed=0)

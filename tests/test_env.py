@@ -7,18 +7,18 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from pydrake.math import RigidTransform
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-from handover_drake.envs.handover_env import HandoverEnv
-from handover_drake.envs.registration import ENV_ID, MAX_EPISODE_STEPS, register_envs
-from handover_drake.pose_error import pose_error, within_tolerances
-from handover_drake.systems.handover_reward import (
+from handover_drake.control.handover_reward import (
     DEFAULT_ALPHA,
     DEFAULT_ANGLE_SCALE,
     DEFAULT_DISTANCE_SCALE,
     PAPER_UNITS,
     handover_reward,
 )
-from handover_drake.systems.ppo_policy_controller import ScriptedServo
-from handover_drake.systems.twist_command import TwistScales, integrate_twist
+from handover_drake.control.servos import StraightLineServo
+from handover_drake.control.twist_command import TwistScales, integrate_twist
+from handover_drake.geometry import pose_error, within_tolerances
+from handover_drake.rl.envs.handover_env import HandoverEnv
+from handover_drake.rl.envs.registration import ENV_ID, MAX_EPISODE_STEPS, register_envs
 
 
 @pytest.fixture(scope="module")
@@ -138,6 +138,7 @@ def test_terminate_on_contact_ends_the_episode_at_the_first_touch():
     assert reward == pytest.approx(_eq2(info), abs=1e-6)
 
 
+@pytest.mark.slow
 def test_dynamic_fidelity_steps_reports_info_and_survives_a_solver_failure():
     env = HandoverEnv(fidelity="dynamic", topologies=("wp",))
     kinematic = HandoverEnv(fidelity="kinematic", topologies=("wp",))
@@ -162,6 +163,7 @@ def test_dynamic_fidelity_steps_reports_info_and_survives_a_solver_failure():
     assert info["solver_failure"] and info["status"] == "FAILURE_SOLVER"
 
 
+@pytest.mark.slow
 def test_dynamic_reset_forgets_the_last_episodes_contacts():
     # One context serves every episode: a touch at the end of one must not carry over.
     env = HandoverEnv(fidelity="dynamic", topologies=("wc",))
@@ -250,7 +252,7 @@ def test_the_translation_slows_near_the_target_and_the_overshoot_stays_small():
         TwistScales(slowest=0.0)
     # From 6 cm in front of the target, full speed along -x of T until the object passes
     # the target, then stop: how far past it the object comes to rest.
-    servo, in_front = ScriptedServo(), np.array([0.06, 0.0, 0.0])
+    servo, in_front = StraightLineServo(), np.array([0.06, 0.0, 0.0])
     overshoot = {}
     for radius in (0.0, 0.03):
         env = HandoverEnv(topologies=("wc",), slowdown_radius=radius)

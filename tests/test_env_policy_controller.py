@@ -5,13 +5,14 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from handover_drake.envs.receiver_target import receiver_target
-from handover_drake.pose_error import pose_error
-from handover_drake.object_holds import AR10_PRESENT_POSTURE
-from handover_drake.scenario import LoadScenario
-from handover_drake.station import MakeHandoverStation, schunk_waiting_positions
-from handover_drake.systems.clearance_shield import ClearanceShield
-from handover_drake.systems.ppo_policy_controller import ScriptedServo, add_policy_loop
+from handover_drake.control.clearance_shield import ClearanceShield
+from handover_drake.control.loops import add_policy_loop
+from handover_drake.control.servos import StraightLineServo
+from handover_drake.geometry import pose_error
+from handover_drake.station.builder import MakeHandoverStation, schunk_waiting_positions
+from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
+from handover_drake.station.receiver_target import receiver_target
+from handover_drake.station.scenario import LoadScenario
 
 
 @pytest.mark.parametrize("shield", [None, ClearanceShield()], ids=["plain", "shielded"])
@@ -20,7 +21,7 @@ def test_policy_loop_in_one_diagram_brings_the_object_toward_the_target(shield):
     station = MakeHandoverStation(scenario)
     builder = DiagramBuilder()
     builder.AddNamedSystem("station", station)
-    controller, twist, *_ = add_policy_loop(builder, station, ScriptedServo(), shield=shield)
+    controller, twist, *_ = add_policy_loop(builder, station, StraightLineServo(), shield=shield)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

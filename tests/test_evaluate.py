@@ -5,12 +5,24 @@ import json
 import numpy as np
 import pytest
 
-from handover_drake.corridor_servo import CorridorServo
-from handover_drake.envs.handover_env import HandoverEnv
-from handover_drake.evaluate import CLOSING_GATE, run_trial, sweep_success
-from handover_drake.evaluate import main as evaluate_main
-from handover_drake.systems.ppo_policy_controller import load_trained_policy
-from handover_drake.train import main as train_main
+from handover_drake.cli.evaluate import main as evaluate_command
+from handover_drake.cli.evaluate import parse_args
+from handover_drake.cli.train import main as train_main
+from handover_drake.control.servos import CorridorServo
+from handover_drake.evaluation.protocol import make_trial_env, run_trial, sweep_success
+from handover_drake.evaluation.runner import evaluate
+from handover_drake.rl.env_config import HandoverEnvConfig
+from handover_drake.rl.run_folder import load_trained_policy
+from handover_drake.tuning import CLOSING_GATE
+
+pytestmark = pytest.mark.slow  # simulation-heavy, training or notebooks
+
+BASELINE = "straight-line servo"
+
+
+def evaluate_main(argv):
+    """The evaluation of the command line ``argv``: its results."""
+    return evaluate(parse_args(argv))
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +37,7 @@ def test_evaluate_writes_results_plot_and_recording_for_policy_and_baseline(tiny
     out = tiny_run / "evaluation"
     saved = json.loads((out / "results.json").read_text())
     assert saved["summary"] == results["summary"]
-    assert set(saved["summary"]) == {"ppo (best_model.zip)", "scripted"}
+    assert set(saved["summary"]) == {"ppo (best_model.zip)", BASELINE}
     trials = saved["trials"]
     assert len(trials) == 2 and {t["seed"] for t in trials} == {trials[0]["seed"]}  # the same trial for both
     assert all(t["status"] in ("SUCCESS", "FAILURE_HUMAN_CONTACT", "FAILURE_OBJECT_DROP", "FAILURE_TIMEOUT",
@@ -33,9 +45,9 @@ def test_evaluate_writes_results_plot_and_recording_for_policy_and_baseline(tiny
     assert (out / "success_vs_threshold.png").stat().st_size > 1000
     html = (out / "recording_wh.html").read_text()
     assert "<html" in html.lower() and len(html) > 10000
-    assert len(saved["sweep"]["scripted"]) == 8 * 3
+    assert len(saved["sweep"][BASELINE]) == 8 * 3
     printed = capsys.readouterr().out
-    assert "topology wh" in printed and "scripted" in printed and "overall" in printed
+    assert "topology wh" in printed and BASELINE in printed and "overall" in printed
 
 
 def test_sweep_success_needs_no_contact_the_pose_and_the_hold():
@@ -66,6 +78,18 @@ def test_missing_or_corrupt_run_gives_clear_errors(tiny_run, tmp_path):
         evaluate_main([str(tiny_run), "--trials", "0"])
     with pytest.raises(ValueError, match="closing-gate"):
         evaluate_main([str(tiny_run), "--closing-gate", "0"])
+    with pytest.raises(ValueError, match="straddles the test range"):
+        evaluate_main([str(tiny_run), "--seed", str(999_000), "--trials", "1"])
+
+
+def test_the_command_says_a_smoke_test_run_is_expected_to_fail_and_exits_1_when_nothing_succeeds(tiny_run, tmp_path,
+                                                                                                   capsys):
+    status = evaluate_command([str(tiny_run), "--trials", "1", "--topologies", "wt", "--fidelity", "kinematic",
+                               "--no-progress", "--out", str(tmp_path)])
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert "smoke test" in capsys.readouterr().out
+    assert status == (0 if any(t["status"] == "SUCCESS" for t in results["trials"]) else 1)
+    assert results["seed_range"] == "test"
 
 
 class _CorridorTo:
@@ -83,7 +107,7 @@ class _CorridorTo:
 
 
 def test_a_trial_closes_at_the_gate_or_after_the_settle_steps():
-    env = HandoverEnv(fidelity="kinematic", topologies=("rc",), terminate_on_success=True)
+    env = make_trial_env(HandoverEnvConfig(fidelity="kinematic", topologies=["rc"]))
     closer = run_trial(env, _CorridorTo(0.0), seed=3)
     assert closer["status"] == "SUCCESS" and closer["distance"] <= CLOSING_GATE
     stand_off = run_trial(env, _CorridorTo(0.008), seed=3)
@@ -94,21 +118,21 @@ def test_a_trial_closes_at_the_gate_or_after_the_settle_steps():
 
 
 def test_an_interrupted_evaluation_resumes_where_it_stopped(tiny_run, tmp_path, monkeypatch):
-    import handover_drake.evaluate as evaluation
+    import handover_drake.evaluation.runner as evaluation
 
     monkeypatch.setattr(evaluation, "JOB_TRIALS", 1)  # one job per trial
     arguments = [str(tiny_run), "--trials", "2", "--topologies", "wh", "rc", "--fidelity", "kinematic",
                  "--no-progress"]
     full = evaluate_main([*arguments, "--out", str(tmp_path / "full")])
-    run_trials, calls = evaluation._run_trials, []
+    run_trials, calls = evaluation.run_job, []
 
-    def interrupted_after_three_jobs(*job):
+    def interrupted_after_three_jobs(job):
         if len(calls) == 3:
             raise KeyboardInterrupt
         calls.append(job)
-        return run_trials(*job)
+        return run_trials(job)
 
-    monkeypatch.setattr(evaluation, "_run_trials", interrupted_after_three_jobs)
+    monkeypatch.setattr(evaluation, "run_job", interrupted_after_three_jobs)
     out = tmp_path / "interrupted"
     with pytest.raises(KeyboardInterrupt):
         evaluate_main([*arguments, "--out", str(out)])
@@ -119,11 +143,11 @@ def test_an_interrupted_evaluation_resumes_where_it_stopped(tiny_run, tmp_path, 
         evaluate_main([*arguments, "--out", str(out), "--seed", "1", "--resume"])
     calls.clear()
 
-    def counted(*job):
+    def counted(job):
         calls.append(job)
-        return run_trials(*job)
+        return run_trials(job)
 
-    monkeypatch.setattr(evaluation, "_run_trials", counted)
+    monkeypatch.setattr(evaluation, "run_job", counted)
     resumed = evaluate_main([*arguments, "--out", str(out), "--resume"])
     assert len(calls) == 8 - 3  # 2 topologies x 2 policies x 2 trials, 3 of them kept
 
@@ -137,7 +161,7 @@ def test_an_interrupted_evaluation_resumes_where_it_stopped(tiny_run, tmp_path, 
 
 
 def test_a_rerun_runs_the_named_topologies_again_and_keeps_the_others(tiny_run, tmp_path, monkeypatch):
-    import handover_drake.evaluate as evaluation
+    import handover_drake.evaluation.runner as evaluation
 
     arguments = [str(tiny_run), "--trials", "2", "--topologies", "wh", "rc", "--fidelity", "kinematic",
                  "--no-progress", "--out", str(tmp_path)]
@@ -149,13 +173,13 @@ def test_a_rerun_runs_the_named_topologies_again_and_keeps_the_others(tiny_run, 
     for record in results["trials"]:
         record["steps"] = -1  # a mark: which records the rerun keeps
     results_file.write_text(json.dumps(results))
-    run_trials, calls = evaluation._run_trials, []
+    run_trials, calls = evaluation.run_job, []
 
-    def counted(*job):
+    def counted(job):
         calls.append(job)
-        return run_trials(*job)
+        return run_trials(job)
 
-    monkeypatch.setattr(evaluation, "_run_trials", counted)
+    monkeypatch.setattr(evaluation, "run_job", counted)
     rerun = evaluate_main([*arguments, "--rerun", "rc"])
     assert sorted((job[2], job[3]) for job in calls) == [(0, "rc"), (1, "rc")]  # rc's jobs of both policies only
     assert [r["topology"] for r in rerun["trials"]] == [r["topology"] for r in results["trials"]]
@@ -168,15 +192,15 @@ def test_a_rerun_runs_the_named_topologies_again_and_keeps_the_others(tiny_run, 
 
 
 def test_shield_runs_both_policies_behind_the_clearance_shield_and_is_a_setting(tiny_run, tmp_path, monkeypatch):
-    import handover_drake.evaluate as evaluation
+    import handover_drake.evaluation.runner as evaluation
 
-    run_trials, shields = evaluation._run_trials, []
+    run_trials, shields = evaluation.run_job, []
 
-    def recorded(*job):
-        shields.append(job[6].get("shield_margin"))  # the job's env_kwargs
-        return run_trials(*job)
+    def recorded(job):
+        shields.append(job.env.shield_margin)
+        return run_trials(job)
 
-    monkeypatch.setattr(evaluation, "_run_trials", recorded)
+    monkeypatch.setattr(evaluation, "run_job", recorded)
     arguments = [str(tiny_run), "--trials", "1", "--topologies", "wh", "--fidelity", "kinematic", "--no-progress",
                  "--out", str(tmp_path)]
     results = evaluate_main([*arguments, "--shield", "1.5"])
@@ -189,15 +213,15 @@ def test_shield_runs_both_policies_behind_the_clearance_shield_and_is_a_setting(
 
 
 def test_no_baseline_runs_the_policy_alone_and_is_a_setting(tiny_run, tmp_path, monkeypatch):
-    import handover_drake.evaluate as evaluation
+    import handover_drake.evaluation.runner as evaluation
 
-    run_trials, policy_indices = evaluation._run_trials, []
+    run_trials, policy_indices = evaluation.run_job, []
 
-    def recorded(*job):
+    def recorded(job):
         policy_indices.append(job[2])
-        return run_trials(*job)
+        return run_trials(job)
 
-    monkeypatch.setattr(evaluation, "_run_trials", recorded)
+    monkeypatch.setattr(evaluation, "run_job", recorded)
     arguments = [str(tiny_run), "--trials", "2", "--topologies", "wh", "--fidelity", "kinematic", "--no-progress",
                  "--out", str(tmp_path)]
     results = evaluate_main([*arguments, "--no-baseline"])

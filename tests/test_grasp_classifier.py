@@ -7,12 +7,18 @@ import pytest
 import torch
 from pydrake.math import RotationMatrix
 
+from handover_drake.cli.grasp_train import main as train_main
 from handover_drake.grasp import TOPOLOGIES
-from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier, GraspMLP, LAYER_SIZES
-from handover_drake.grasp.dataset import make_dataset
+from handover_drake.grasp.classifier import (
+    DEFAULT_MODEL_PATH,
+    LAYER_SIZES,
+    GraspClassifier,
+    GraspMLP,
+)
 from handover_drake.grasp.preprocessing import PREPROCESSINGS, preprocess
 from handover_drake.grasp.standard_grasps import load_standard_grasps
-from handover_drake.grasp.train import TrainConfig, main as train_main, predict_indices, train_mlp
+from handover_drake.grasp.training.dataset import make_dataset
+from handover_drake.grasp.training.train import TrainConfig, predict_indices, train_mlp
 
 
 def test_layer_sizes_are_the_papers():

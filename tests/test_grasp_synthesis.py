@@ -6,9 +6,18 @@ import numpy as np
 import pytest
 
 from handover_drake.grasp import TOPOLOGIES
-from handover_drake.grasp.dataset import load_dataset, main as dataset_main, make_dataset, save_dataset
 from handover_drake.grasp.preprocessing import palm_size, preprocess
-from handover_drake.grasp.synthesis import random_rotations, sample_persons, synthesize_grasps
+from handover_drake.grasp.training.dataset import (
+    load_dataset,
+    make_dataset,
+    save_dataset,
+)
+from handover_drake.grasp.training.dataset import main as dataset_main
+from handover_drake.grasp.training.synthesis import (
+    random_rotations,
+    sample_persons,
+    synthesize_grasps,
+)
 
 
 def test_same_seed_same_data_other_seed_other_data():

@@ -8,10 +8,10 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from handover_drake.grasp import TOPOLOGIES
 from handover_drake.grasp.classifier import GraspClassifier
-from handover_drake.grasp.dataset import make_dataset
+from handover_drake.grasp.grasp_topology_classifier import GraspTopologyClassifier
+from handover_drake.grasp.object_pose_estimator import ObjectPoseEstimator
 from handover_drake.grasp.target_refinement import refined_object_pose
-from handover_drake.systems.grasp_topology_classifier import GraspTopologyClassifier
-from handover_drake.systems.object_pose_estimator import ObjectPoseEstimator
+from handover_drake.grasp.training.dataset import make_dataset
 
 
 @pytest.fixture(scope="module")

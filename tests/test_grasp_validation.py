@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from handover_drake.grasp.dataset import make_dataset
+from handover_drake.grasp.training.dataset import make_dataset
 from handover_drake.grasp.validation import validate_keypoints
 
 

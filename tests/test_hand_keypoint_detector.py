@@ -9,11 +9,21 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
 from handover_drake.hand.schunk import set_schunk_posture
 from handover_drake.hand.schunk_postures import sample_posture
-from handover_drake.perception import CameraIntrinsics, DetectionStatus, GroundTruthHandDetector
-from handover_drake.perception.rendered_hand_detector import RenderedHandDetector, hand_viewing_camera
-from handover_drake.scenario import LoadScenario
-from handover_drake.station import MakeHandoverStation
-from handover_drake.systems.hand_keypoint_detector import STATUS_CODES, HandKeypointDetector
+from handover_drake.perception import (
+    CameraIntrinsics,
+    DetectionStatus,
+    GroundTruthHandDetector,
+)
+from handover_drake.perception.hand_keypoint_detector import (
+    STATUS_CODES,
+    HandKeypointDetector,
+)
+from handover_drake.perception.rendered_hand_detector import (
+    RenderedHandDetector,
+    hand_viewing_camera,
+)
+from handover_drake.station.builder import MakeHandoverStation
+from handover_drake.station.scenario import LoadScenario
 
 # Max error per keypoint: 10 mm, about one finger's capsule radius (8.5-10.5 mm). A fit in a
 # wrong local minimum (a finger bent the other way, a swapped finger) is off by more than a

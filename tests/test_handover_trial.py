@@ -4,20 +4,24 @@ import json
 
 import pytest
 
-from handover_drake import demo
-from handover_drake.grasp.topologies import TOPOLOGIES
+from handover_drake.cli import demo
+from handover_drake.grasp.target_refinement import approach_direction
 from handover_drake.hand.schunk_postures import template_postures
-from handover_drake.object_holds import approach_direction
-from handover_drake.handover_trial import TrialTiming, run_scripted_handover
-from handover_drake.scenario import LoadScenario
-from handover_drake.station import MakeHandoverStation
+from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.station.builder import MakeHandoverStation
+from handover_drake.station.receiver_target import receiver_target
+from handover_drake.station.scenario import LoadScenario
+from handover_drake.trials.scripted_handover import TrialTiming, run_scripted_handover
+
+
+pytestmark = pytest.mark.slow  # simulation-heavy, training or notebooks
 
 @pytest.mark.parametrize("code", TOPOLOGIES)
 def test_receiver_hand_holds_the_object_for_one_second_after_release(code):
     station = MakeHandoverStation(LoadScenario(scenario_name="hydroelastic").replace(topology=code))
     outcome = run_scripted_handover(station, template_postures(code)[1],
                                     TrialTiming(approach=2.0, settle=0.2, close=0.5, hold=1.0),
-                                    X_WT=demo.receiver_target(station, code),
+                                    X_WT=receiver_target(station, station.CreateDefaultContext(), code, "keypoints"),
                                     approach_from_T=approach_direction(station.scenario.object_name))
     assert outcome.reached, outcome
     assert outcome.max_contacts_before_closing == 0, outcome
@@ -37,5 +41,6 @@ def test_demo_test_mode_writes_html_recordings_and_a_summary(tmp_path, capsys):
 
 
 def test_demo_rejects_an_unknown_topology(capsys):
-    assert demo.main(["--test", "--topologies", "xx"]) == 2
-    assert "unknown grasp topology 'xx'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_status:
+        demo.main(["--test", "--topologies", "xx"])
+    assert exit_status.value.code == 2 and "invalid choice: 'xx'" in capsys.readouterr().err

@@ -3,14 +3,19 @@
 import numpy as np
 import pytest
 import torch
+from gymnasium.wrappers import TimeLimit
 from stable_baselines3 import PPO
 
-from handover_drake.corridor_servo import CorridorServo
-from handover_drake.envs.handover_env import HandoverEnv
-from handover_drake.envs.registration import MAX_EPISODE_STEPS
-from handover_drake.imitation import FreezeActor, actor_parameters, clone_into, collect_demonstrations
-from handover_drake.object_holds import approach_direction
-from handover_drake.systems.ppo_policy_controller import ScriptedServo
+from handover_drake.control.servos import CorridorServo, StraightLineServo
+from handover_drake.grasp.target_refinement import approach_direction
+from handover_drake.rl.envs.handover_env import HandoverEnv
+from handover_drake.rl.envs.registration import MAX_EPISODE_STEPS
+from handover_drake.rl.imitation import (
+    FreezeActor,
+    actor_parameters,
+    clone_into,
+    collect_demonstrations,
+)
 
 
 def _episode(env, act, seed):
@@ -36,14 +41,14 @@ def test_corridor_servo_hands_over_the_card_where_the_straight_line_touches():
     # The straight-line servo (test_env's terminate-on-contact test) touches the card's
     # receiver within the first seeds; the corridor servo does not.
     env = HandoverEnv(topologies=("wt",), terminate_on_success=True, terminate_on_contact=True)
-    straight = [_episode(env, lambda o, t: ScriptedServo(gain=1.0).act(o), s)["status"] for s in range(3)]
+    straight = [_episode(env, lambda o, t: StraightLineServo(gain=1.0).act(o), s)["status"] for s in range(3)]
     corridor = [_episode(env, CorridorServo().act, s)["status"] for s in range(3)]
     assert "FAILURE_HUMAN_CONTACT" in straight
     assert corridor.count("SUCCESS") >= 2 and "FAILURE_HUMAN_CONTACT" not in corridor
 
 
 def test_demonstrations_and_cloning_fit_the_expert():
-    env = HandoverEnv(topologies=("wc", "wt"), max_episode_steps=30)
+    env = TimeLimit(HandoverEnv(topologies=("wc", "wt")), 30)
     observations, actions = collect_demonstrations(env, episodes=4, seed=0, progress=False)
     assert observations.shape[1:] == (7,) and actions.shape == (len(observations), 6)
     assert np.all(np.abs(actions) <= 1.0)
@@ -62,7 +67,7 @@ def test_demonstrations_and_cloning_fit_the_expert():
 
 
 def test_freeze_actor_trains_the_critic_only():
-    env = HandoverEnv(topologies=("wc",), max_episode_steps=20)
+    env = TimeLimit(HandoverEnv(topologies=("wc",)), 20)
     model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=2, policy_kwargs={"net_arch": [16, 16]},
                 seed=0, device="cpu")
     actor = [p.detach().clone() for p in actor_parameters(model.policy)]

@@ -6,6 +6,8 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
+pytestmark = pytest.mark.slow  # simulation-heavy, training or notebooks
+
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 
 

@@ -7,8 +7,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from handover_drake.assets import add_package, model_url
 from handover_drake.grasp import TOPOLOGY_TABLE
-from handover_drake.models import add_package, model_url
 
 # name: (shape, dimensions (m) as Drake reports them, mass (kg))
 EXPECTED = {

@@ -9,8 +9,15 @@ from pydrake.systems.sensors import CameraInfo
 
 from handover_drake.hand.keypoints import FINGER_CHAINS, NUM_KEYPOINTS
 from handover_drake.perception.detector import (
-    CameraIntrinsics, DetectionStatus, HandDetection, HandKeypointDetectorBackend)
-from handover_drake.perception.ground_truth import GroundTruthHandDetector, KeypointNoise
+    CameraIntrinsics,
+    DetectionStatus,
+    HandDetection,
+    HandKeypointDetectorBackend,
+)
+from handover_drake.perception.ground_truth import (
+    GroundTruthHandDetector,
+    KeypointNoise,
+)
 from handover_drake.perception.lifting import lift_to_camera, mirror_to_right_hand
 
 

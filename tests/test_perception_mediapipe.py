@@ -102,7 +102,8 @@ def test_depth_sets_the_distance(detector):
 
 @needs_photos
 def test_recognize_with_mediapipe_on_photos_and_a_bad_file(tmp_path):
-    from handover_drake.recognize import RESULT_KEYS, main
+    from handover_drake.cli.recognize import main
+    from handover_drake.grasp.recognition import RESULT_KEYS
 
     folder = tmp_path / "photos"
     folder.mkdir()

@@ -6,11 +6,20 @@ from pydrake.math import RigidTransform
 
 from handover_drake.hand.schunk import set_schunk_posture
 from handover_drake.hand.schunk_postures import sample_posture
-from handover_drake.perception import CameraIntrinsics, DetectionStatus, HandKeypointDetectorBackend
-from handover_drake.perception.rendered_hand_detector import RenderedHandDetector, hand_viewing_camera
-from handover_drake.scenario import LoadScenario
-from handover_drake.station import MakeHandoverStation
+from handover_drake.perception import (
+    CameraIntrinsics,
+    DetectionStatus,
+    HandKeypointDetectorBackend,
+)
+from handover_drake.perception.rendered_hand_detector import (
+    RenderedHandDetector,
+    hand_viewing_camera,
+)
+from handover_drake.station.builder import MakeHandoverStation
+from handover_drake.station.scenario import LoadScenario
 
+
+pytestmark = pytest.mark.slow  # simulation-heavy, training or notebooks
 
 @pytest.fixture(scope="module")
 def render():

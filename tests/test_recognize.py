@@ -7,11 +7,20 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from handover_drake.grasp.topologies import TOPOLOGIES
+from handover_drake.cli.recognize import main
+from handover_drake.grasp.recognition import (
+    RESULT_KEYS,
+    GraspRecognizer,
+    output_names,
+    unmirror_pose,
+)
 from handover_drake.hand.keypoints import FINGER_CHAINS, NUM_KEYPOINTS
+from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.perception.detector import (
-    DetectionStatus, HandDetection, HandKeypointDetectorBackend)
-from handover_drake.recognize import RESULT_KEYS, GraspRecognizer, main, output_names, unmirror_pose
+    DetectionStatus,
+    HandDetection,
+    HandKeypointDetectorBackend,
+)
 
 
 def open_hand_C(z=0.5):
@@ -45,16 +54,16 @@ class BrightImageHandDetector(HandKeypointDetectorBackend):
 
 def wrist_pose_grasp():
     """A stand-in classifier: always "rp" (p = 0.8); the object pose is at the wrist with z along the middle finger."""
-    def predict(kp):
+    def classify(kp):
         probabilities = np.full((len(kp), len(TOPOLOGIES)), 0.04)
         probabilities[:, TOPOLOGIES.index("rp")] = 0.8
-        return np.array(["rp"] * len(kp)), probabilities
+        return np.array(["rp"] * len(kp), dtype=object), probabilities, np.zeros(len(kp), bool)
 
     def pose(kp, code):
         z = kp[12] - kp[0]
         return RigidTransform(RotationMatrix.MakeFromOneVector(z / np.linalg.norm(z), 2), kp[0])
 
-    return GraspRecognizer(predict, pose, TOPOLOGIES)
+    return GraspRecognizer(classify, pose, TOPOLOGIES)
 
 
 @pytest.fixture
@@ -148,6 +157,27 @@ def test_shipped_classifier_on_a_synthetic_hand():
         grasp = GraspRecognizer.load_default()
     except (ImportError, FileNotFoundError) as error:
         pytest.skip(f"grasp classifier not available: {error}")
-    code, probabilities, X_CO = grasp.recognize(open_hand_C())
-    assert code in TOPOLOGIES and max(probabilities, key=probabilities.get) == code
-    assert np.linalg.norm(X_CO.translation() - open_hand_C().mean(axis=0)) < 0.15
+    code, probabilities, uncertain, X_CO = grasp.recognize(open_hand_C())
+    assert sum(probabilities.values()) == pytest.approx(1.0)
+    if uncertain:
+        assert code is None and X_CO is None
+    else:
+        assert code in TOPOLOGIES and max(probabilities, key=probabilities.get) == code
+        assert np.linalg.norm(X_CO.translation() - open_hand_C().mean(axis=0)) < 0.15
+
+
+def test_uncertain_grasp_gives_null_topology_and_pose_and_says_so(photo_folder, tmp_path):
+    def classify(kp):
+        probabilities = np.full((len(kp), len(TOPOLOGIES)), 1.0 / len(TOPOLOGIES))
+        return np.array([None] * len(kp), dtype=object), probabilities, np.ones(len(kp), bool)
+
+    out = tmp_path / "out"
+    grasp = GraspRecognizer(classify, wrist_pose_grasp().estimate_object_pose, TOPOLOGIES)
+    assert main([str(photo_folder / "hand.png"), "--out", str(out)], detector=BrightImageHandDetector(),
+                grasp=grasp) == 0
+    result = read(out, "hand")
+    assert result["found"] and result["uncertain"] is True
+    assert result["topology"] is None and result["object_pose"] is None and result["error"] is None
+    assert sum(result["probabilities"].values()) == pytest.approx(1.0, abs=1e-4)
+    banner = cv2.cvtColor(cv2.imread(str(out / "hand_annotated.png")), cv2.COLOR_BGR2RGB)[2, 2]
+    assert tuple(banner) == (200, 120, 0)  # the banner's "uncertain" colour

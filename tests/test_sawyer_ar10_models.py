@@ -19,8 +19,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from handover_drake.models import add_package, model_url
-from handover_drake.robots import (
+from handover_drake.assets import add_package, model_url
+from handover_drake.station.robots import (
     AR10_ACTUATED_JOINTS,
     AR10_COUPLED_JOINTS,
     AR10_HOLD,

@@ -10,6 +10,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from handover_drake.assets import add_package, model_url
 from handover_drake.grasp import TOPOLOGIES, get_topology
 from handover_drake.grasp.pose_estimation import contact_index, estimate_object_pose
 from handover_drake.hand import KEYPOINT_NAMES
@@ -30,7 +31,6 @@ from handover_drake.hand.schunk_postures import (
     sample_posture,
     template_postures,
 )
-from handover_drake.models import add_package, model_url
 
 
 def _scene(code, contact_model="point", R_WB=RotationMatrix(), hold=False):
@@ -150,6 +150,7 @@ def test_waiting_template_leaves_room_and_closed_squeezes(code):
     assert thumb < 0.0 or code == "rp"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("code", ["wc", "wp", "wt"])
 def test_closed_posture_holds_object_after_release(code):
     """Hydroelastic contact, palm facing down: close 0.5 s, release the weld, hold 0.5 s."""

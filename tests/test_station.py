@@ -7,12 +7,12 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
-
-from handover_drake.object_holds import AR10_PRESENT_POSTURE
-from handover_drake.scenario import LoadScenario, scenario_names
-from handover_drake.station import MakeHandoverStation, schunk_waiting_positions
-from handover_drake.systems.pose_trajectory_source import PoseTrajectorySource
 from pydrake.trajectories import PiecewisePose
+
+from handover_drake.station.builder import MakeHandoverStation, schunk_waiting_positions
+from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
+from handover_drake.station.pose_trajectory_source import PoseTrajectorySource
+from handover_drake.station.scenario import LoadScenario, scenario_names
 
 INLINE = """
 topology: wp
@@ -113,7 +113,7 @@ def test_unknown_scenario_name_is_named():
 
 
 def test_diagram_command_writes_the_station_graph(tmp_path):
-    from handover_drake.diagrams import write_station_diagram
+    from handover_drake.cli.diagrams import write_station_diagram
 
     paths = write_station_diagram(tmp_path)
     dot = (tmp_path / "station.dot").read_text()
@@ -124,7 +124,7 @@ def test_diagram_command_writes_the_station_graph(tmp_path):
 def test_position_driver_takes_arm_joint_targets():
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from handover_drake.robots import SAWYER_NAMED_POSES
+    from handover_drake.station.robots import SAWYER_NAMED_POSES
 
     station = MakeHandoverStation(LoadScenario(scenario_text="{sawyer_driver: position}"))
     assert station.HasInputPort("sawyer.position") and not station.HasInputPort("sawyer.X_WO_desired")

@@ -1,12 +1,15 @@
 """The station's full perception path: camera pixels -> keypoints -> topology -> target pose."""
 
+import pytest
 import numpy as np
 
-from handover_drake.grasp.topologies import TOPOLOGIES
-from handover_drake.object_holds import AR10_PRESENT_POSTURE
-from handover_drake.scenario import LoadScenario
-from handover_drake.station import MakeHandoverStation, schunk_waiting_positions
+from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.station.builder import MakeHandoverStation, schunk_waiting_positions
+from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
+from handover_drake.station.scenario import LoadScenario
 
+
+pytestmark = pytest.mark.slow  # simulation-heavy, training or notebooks
 
 def _initialized(scenario_name: str, topology: str):
     scenario = LoadScenario(scenario_name=scenario_name).replace(topology=topology)

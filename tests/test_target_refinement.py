@@ -4,8 +4,6 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-from handover_drake.envs.handover_env import HandoverEnv
-from handover_drake.evaluate import trial_seed
 from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.preprocessing import palm_normal
 from handover_drake.grasp.target_refinement import (
@@ -30,6 +28,8 @@ from handover_drake.grasp.target_refinement import (
     seat_in_palm,
 )
 from handover_drake.hand.keypoints import KEYPOINT_INDEX
+from handover_drake.rl.envs.handover_env import HandoverEnv
+from handover_drake.trials.seeds import trial_seed
 
 
 def test_object_shapes_come_from_their_sdf():

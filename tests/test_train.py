@@ -7,14 +7,12 @@ import numpy as np
 import pytest
 import yaml
 
-from handover_drake.train import (
-    check_model_file,
-    latest_checkpoint,
-    load_preset,
-    main,
-    read_run_config,
-)
+from handover_drake.cli.train import main
+from handover_drake.rl.config import ImitationConfig, load_preset, read_run_config
+from handover_drake.rl.run_folder import check_model_file, latest_checkpoint
 
+
+pytestmark = pytest.mark.slow  # simulation-heavy, training or notebooks
 
 @pytest.fixture(scope="module")
 def test_run(tmp_path_factory):
@@ -37,11 +35,11 @@ def test_train_test_mode_writes_a_complete_run_folder(test_run):
 def test_vec_env_dummy_keeps_every_env_in_the_training_process(test_run):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from handover_drake.train import _vec_env
+    from handover_drake.rl.training import make_vec_env
 
     config = read_run_config(test_run)
     assert (config.n_envs, config.vec_env) == (2, "dummy")  # the default preset, shrunk: its envs in-process
-    env = _vec_env(config, 2)
+    env = make_vec_env(config, 2)
     try:
         assert isinstance(env, DummyVecEnv) and env.num_envs == 2
         assert len({tuple(np.round(obs, 6)) for obs in env.reset()}) == 2  # two envs, two seeds
@@ -49,15 +47,16 @@ def test_vec_env_dummy_keeps_every_env_in_the_training_process(test_run):
         env.close()
     assert load_preset("dynamic").vec_env == "subproc"  # the dynamic env is simulation-bound: a process per env
     with pytest.raises(ValueError, match="vec_env must be one of"):
-        dataclasses.replace(config, vec_env="threads")
+        config.replace(vec_env="threads")
 
 
 def test_no_evaluation_keeps_the_cloned_policy_as_best_while_the_actor_is_frozen(tmp_path):
-    from handover_drake.train import test_config, train
+    from handover_drake.rl.config import test_config
+    from handover_drake.rl.training import train
 
     config = test_config(load_preset("default"))
-    config = dataclasses.replace(config, n_envs=1, n_steps=64, eval_freq=64,
-                                 imitation={**config.imitation, "freeze_actor_steps": 128})
+    config = config.replace(n_envs=1, n_steps=64, eval_freq=64,
+                            imitation=dataclasses.replace(config.imitation, freeze_actor_steps=128))
     train(config, tmp_path, progress_bar=False)
     evaluated = np.load(tmp_path / "eval" / "evaluations.npz")["timesteps"]
     assert list(evaluated) == [192, 256]  # not at 64 and 128: the actor was frozen until then
@@ -78,12 +77,13 @@ def test_init_from_starts_a_new_run_from_another_runs_policy(test_run, tmp_path)
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from handover_drake.systems.ppo_policy_controller import load_trained_policy
-    from handover_drake.train import _policy_of_run, _vec_env, test_config
+    from handover_drake.rl.config import test_config
+    from handover_drake.rl.run_folder import load_trained_policy
+    from handover_drake.rl.training import _policy_of_run, make_vec_env
 
-    config = dataclasses.replace(test_config(load_preset("dynamic")), init_from=str(test_run))
+    config = test_config(load_preset("dynamic")).replace(init_from=str(test_run))
     trained = load_trained_policy(test_run)
-    env = VecNormalize(_vec_env(config, 1))
+    env = VecNormalize(make_vec_env(config, 1))
     try:
         model = _policy_of_run(config, trained, env, tmp_path)
         source = PPO.load(test_run / "best_model.zip", device="cpu")
@@ -96,10 +96,10 @@ def test_init_from_starts_a_new_run_from_another_runs_policy(test_run, tmp_path)
     run_dir = tmp_path / "fine_tuned"
     main(["--preset", "dynamic", "--init-from", str(test_run), "--test", "--run-dir", str(run_dir), "--no-progress"])
     fine_tuned = read_run_config(run_dir)
-    assert fine_tuned.init_from == str(test_run) and fine_tuned.env_kwargs["fidelity"] == "dynamic"
+    assert fine_tuned.init_from == str(test_run) and fine_tuned.env.fidelity == "dynamic"
     assert (run_dir / "best_model.zip").is_file() and not (run_dir / "pretrained.zip").exists()
-    wide = dataclasses.replace(config, net_arch=[32, 32])
-    env = VecNormalize(_vec_env(wide, 1))
+    wide = config.replace(net_arch=[32, 32])
+    env = VecNormalize(make_vec_env(wide, 1))
     try:
         with pytest.raises(ValueError, match="net_arch"):
             _policy_of_run(wide, trained, env, tmp_path)
@@ -116,6 +116,22 @@ def test_presets_paper_and_default():
     assert paper.learning_rate == pytest.approx(1.6e-6) and paper.batch_size == 32
     assert paper.total_episodes == 20000 and paper.total_timesteps == 20000 * 100
     assert load_preset("default").learning_rate > paper.learning_rate
+    assert paper.imitation is None and load_preset("default").imitation == ImitationConfig(
+        episodes=600, epochs=30, action_noise=0.3, learning_rate=1.0e-3, freeze_actor_steps=50000)
+
+
+def test_test_mode_episodes_time_out_at_its_shorter_step_limit(test_run):
+    from handover_drake.rl.training import make_vec_env
+
+    config = read_run_config(test_run)
+    env = make_vec_env(config, 1).envs[0]
+    env.reset(seed=0)
+    steps, truncated = 0, False
+    while not truncated:
+        *_, terminated, truncated, _ = env.step(np.zeros(6, dtype=np.float32))
+        steps += 1
+        assert not terminated
+    assert steps == config.max_episode_steps == 40
 
 
 def test_bad_input_gives_clear_errors(tmp_path):
@@ -126,13 +142,13 @@ def test_bad_input_gives_clear_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="no config.yml"):
         read_run_config(tmp_path)
     (tmp_path / "config.yml").write_text(yaml.safe_dump({"learning_rate": 1e-3, "warp_drive": True}))
-    with pytest.raises(ValueError, match="unknown keys \\['warp_drive'\\]"):
+    with pytest.raises(ValueError, match="warp_drive"):
         read_run_config(tmp_path)
     (tmp_path / "config.yml").write_text("n_envs: [unclosed")
     with pytest.raises(ValueError, match="malformed config"):
         read_run_config(tmp_path)
     (tmp_path / "config.yml").write_text(yaml.safe_dump({"imitation": {"episodes": 3, "tunnel": 2}}))
-    with pytest.raises(ValueError, match="unknown imitation keys \\['tunnel'\\]"):
+    with pytest.raises(ValueError, match="tunnel"):
         read_run_config(tmp_path)
     (tmp_path / "config.yml").write_text(yaml.safe_dump({"n_envs": 0}))
     with pytest.raises(ValueError, match="n_envs must be >= 1"):

@@ -4,7 +4,13 @@
 use, so importing the topology table does not import torch or pydrake.
 """
 
-from handover_drake.grasp.topologies import TOPOLOGIES, TOPOLOGY_TABLE, Topology, get_topology, topology_index
+from handover_drake.hand.topologies import (
+    TOPOLOGIES,
+    TOPOLOGY_TABLE,
+    Topology,
+    get_topology,
+    topology_index,
+)
 
 _LAZY = {
     "GraspClassifier": "handover_drake.grasp.classifier",

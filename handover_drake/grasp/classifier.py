@@ -4,11 +4,14 @@
 output layer is applied by :meth:`GraspMLP.probabilities` and
 :meth:`GraspClassifier.predict_proba`.
 
+:meth:`GraspClassifier.classify` adds the "uncertain" answer and calibrated probabilities
+(``grasp.calibration``); :meth:`GraspClassifier.adapt` tunes a copy to one person.
+
 A saved model is a ``torch.save`` dict: ``state_dict``, ``metadata`` (``preprocessing``,
-``topologies``, ``layer_sizes``, and whatever the trainer adds, e.g. data seed and
-accuracy). ``GraspClassifier.load_default()`` loads the model shipped in
+``topologies``, ``layer_sizes``, ``calibration`` and whatever the trainer adds, e.g. data
+seed and accuracy). ``GraspClassifier.load_default()`` loads the model shipped in
 ``handover_drake/grasp/data/grasp_mlp.pt`` (trained by ``python -m
-handover_drake.grasp.train --default-model``).
+handover_drake.grasp.training.train --default-model``).
 """
 
 from __future__ import annotations
@@ -21,8 +24,13 @@ import torch
 from torch import nn
 
 from handover_drake.files import write_atomic_with
-from handover_drake.grasp.preprocessing import DEFAULT_PREPROCESSING, PREPROCESSINGS, preprocess
-from handover_drake.grasp.topologies import TOPOLOGIES
+from handover_drake.grasp.calibration import Calibration
+from handover_drake.grasp.preprocessing import (
+    DEFAULT_PREPROCESSING,
+    PREPROCESSINGS,
+    preprocess,
+)
+from handover_drake.hand.topologies import TOPOLOGIES
 
 LAYER_SIZES: tuple[int, ...] = (63, 1024, 256, 32, 6)
 DEFAULT_MODEL_PATH: Path = Path(__file__).resolve().parent / "data" / "grasp_mlp.pt"
@@ -62,30 +70,66 @@ class GraspMLP(nn.Module):
         """The softmax output layer."""
         return torch.softmax(self.forward(features), dim=-1)
 
+    def hidden_and_logits(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(the last hidden layer's activations (N, 32), logits (N, 6))."""
+        hidden = self.layers[:-1]((features - self.input_mean) / self.input_scale)
+        return hidden, self.layers[-1](hidden)
+
 
 class GraspClassifier:
-    """Keypoints -> grasp topology: validation, preprocessing, then the MLP.
+    """Keypoints -> grasp topology: validation, preprocessing, the MLP, then calibration.
 
-    ``predict(keypoints)`` takes (21, 3) or (N, 21, 3) metres and returns (labels (N,)
-    topology codes, probabilities (N, 6) in ``TOPOLOGIES`` order).
+    Keypoints are (21, 3) or (N, 21, 3) metres of right hands. ``predict(keypoints)``
+    returns (topology codes (N,), probabilities (N, 6) in ``TOPOLOGIES`` order);
+    ``classify(keypoints)`` returns (codes (N,) with None where uncertain, probabilities,
+    uncertain (N,) bool). Probabilities are softmax(logits / T) with the calibration's
+    temperature T (1 for an uncalibrated model, which is then never uncertain).
     """
 
     def __init__(self, model: GraspMLP, preprocessing: str = DEFAULT_PREPROCESSING,
-                 metadata: dict | None = None):
+                 metadata: dict | None = None, calibration: Calibration | None = None):
         if preprocessing not in PREPROCESSINGS:
             raise ValueError(f"unknown preprocessing {preprocessing!r}; expected one of {PREPROCESSINGS}")
         self.model = model.eval()
         self.preprocessing = preprocessing
         self.metadata = dict(metadata or {})
-        self.metadata.update(preprocessing=preprocessing, topologies=list(TOPOLOGIES), layer_sizes=list(LAYER_SIZES))
+        if calibration is None:
+            calibration = Calibration.from_dict(self.metadata.get("calibration"))
+        self.calibration = calibration
+        self.metadata.update(preprocessing=preprocessing, topologies=list(TOPOLOGIES), layer_sizes=list(LAYER_SIZES),
+                             calibration=calibration.to_dict())
 
     def features(self, keypoints) -> torch.Tensor:
         return torch.from_numpy(preprocess(keypoints, self.preprocessing))
 
-    def predict_proba(self, keypoints) -> np.ndarray:
-        """Class probabilities (N, 6)."""
+    def hidden_and_logits(self, keypoints) -> tuple[np.ndarray, np.ndarray]:
+        """(last hidden layer (N, 32), logits (N, 6)) of the keypoints, before calibration."""
         with torch.inference_mode():
-            return self.model.probabilities(self.features(keypoints)).numpy().astype(float)
+            hidden, logits = self.model.hidden_and_logits(self.features(keypoints))
+        return hidden.numpy().astype(float), logits.numpy().astype(float)
+
+    def predict_proba(self, keypoints) -> np.ndarray:
+        """Calibrated class probabilities (N, 6)."""
+        return self.calibration.probabilities(self.hidden_and_logits(keypoints)[1])
+
+    def classify(self, keypoints) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(codes (N,) object array, None where uncertain; probabilities (N, 6); uncertain (N,) bool)."""
+        hidden, logits = self.hidden_and_logits(keypoints)
+        probabilities = self.calibration.probabilities(logits)
+        uncertain = self.calibration.uncertain(probabilities, hidden)
+        codes = np.array(TOPOLOGIES, dtype=object)[probabilities.argmax(axis=1)]
+        codes[uncertain] = None
+        return codes, probabilities, uncertain
+
+    def with_calibration(self, calibration: Calibration) -> "GraspClassifier":
+        """The same network with another calibration."""
+        return GraspClassifier(self.model, self.preprocessing, self.metadata, calibration)
+
+    def adapt(self, keypoints, labels, **options) -> "GraspClassifier":
+        """A copy tuned to one person's labelled grasps (``grasp.adaptation.adapt``; codes or indices)."""
+        from handover_drake.grasp.adaptation import adapt
+
+        return adapt(self, keypoints, labels, **options)
 
     def predict_indices(self, keypoints) -> tuple[np.ndarray, np.ndarray]:
         """(topology indices (N,), probabilities (N, 6))."""

@@ -20,9 +20,9 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from handover_drake.grasp.preprocessing import palm_normal
-from handover_drake.grasp.topologies import get_topology
 from handover_drake.grasp.validation import validate_keypoints
 from handover_drake.hand.keypoints import FINGERTIPS, KEYPOINT_INDEX, WRIST
+from handover_drake.hand.topologies import get_topology
 
 _THUMB_TIP = FINGERTIPS["thumb"]
 

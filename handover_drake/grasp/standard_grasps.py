@@ -20,8 +20,8 @@ from handover_drake.files import write_atomic_with
 from handover_drake.grasp.classifier import GraspClassifier
 from handover_drake.grasp.pose_estimation import contact_point, estimate_object_pose
 from handover_drake.grasp.preprocessing import palm_frame, preprocess
-from handover_drake.grasp.topologies import TOPOLOGIES, get_topology
 from handover_drake.hand.keypoints import BONES, FINGERTIPS
+from handover_drake.hand.topologies import TOPOLOGIES, get_topology
 
 DEFAULT_STANDARD_GRASPS_PATH: Path = Path(__file__).resolve().parent / "data" / "standard_grasps.npz"
 
@@ -102,7 +102,7 @@ def draw_standard_grasps(grasps: dict[str, np.ndarray], path: str | os.PathLike)
 
 def main() -> None:
     """Select from a fresh paper-size data set with the shipped model, store, draw into docs/figures."""
-    from handover_drake.grasp.dataset import make_dataset
+    from handover_drake.grasp.training.dataset import make_dataset
 
     dataset = make_dataset(100, 10, seed=0)
     grasps = select_standard_grasps(dataset.keypoints, dataset.labels, GraspClassifier.load_default())

@@ -1,53 +1,23 @@
 """Moving the estimated target out of the receiver's hand (a refinement of paper eq. 1).
 
-Eq. 1 puts the object's centre midway between the thumb tip and the contact finger. A
-receiver whose hand is flexed more than its object needs leaves no room there: the
-object, placed exactly at the target, cuts into the fingers or the palm
-(``benchmarks/target_clearance.py``: 6.7 % of the evaluation's receivers), and no
-controller hands it over without touching the hand. The refinement sees the hand as the
-keypoints give it, nothing else: capsules of radius ``FINGER_RADIUS`` around every bone
-(``hand.keypoints.BONES``: wrist to each finger base, then along each finger; the
-thumb's last bone ends ``FINGER_RADIUS`` short of its tip keypoint, which the SVH's
-keypoint map puts on the thumb's surface, the other fingers' tips on their axes), and
-the palm, ``PALM_DEPTH`` in front of the plane of the wrist and the knuckles (the SVH's
-thick palm touched the wide cylinder in 10 % of the evaluation's wh targets before it was
-modelled; 2 % after), and the palm's square radial edge beside the index knuckle, a strip of
-small balls (``palm_edge_points``: the card touched it in 8 % of the wt targets before it
-was modelled, 1 % after). The object's shape is read from its own SDF with Drake's parser
-(sphere, cylinder or box). If some capsule comes nearer than ``margin`` to the object
-at the target, the target moves by the smallest shift that clears every capsule by
-``margin``: back along the object's approach direction (``object_holds.approach_direction``)
-by at most ``max_shift`` and across it by at most ``lateral_reach`` on each of the two
-axes normal to it, on grids of ``STEP`` along and ``LATERAL_STEP`` across it; if none
-clears, the shift of largest clearance. A target with room is left as it is. Sliding
-back alone sent the blocked wh targets 9 to 21 mm out of the hand (a fingertip curled into
-the cylinder; 4 to 7 mm sideways clears it), where the closing hand dropped the object:
-on the validation receivers whose targets the reach changes, held 13 of 32 with sliding
-back alone, 25 of 32 with the sideways moves (``benchmarks/closing_tolerance.py
---receivers 100 --offsets 0 3 --lateral-reach 0 8``).
+Eq. 1 puts the object's centre midway between the thumb tip and the contact finger; a
+hand flexed more than its object needs then leaves no room there, and a power wrap's
+point can lie far in front of the palm. The refinement sees the hand as the keypoints
+give it, nothing else: capsules of radius ``FINGER_RADIUS`` around every bone
+(``hand.keypoints.BONES``; the thumb's last bone ends ``FINGER_RADIUS`` short of its
+tip keypoint, which the SVH's keypoint map puts on the thumb's surface), the palm
+``PALM_DEPTH`` in front of the plane of the wrist and knuckles, and the palm's square
+radial edge beside the index knuckle as a strip of small balls (``palm_edge_points``).
+The object's shape is read from its own SDF with Drake's parser (sphere, cylinder or box).
 
-A power wrap holds its object against the palm, and eq. 1's point (midway between two
-open fingertips) can lie far in front of it: the closing hand then squeezes the object at
-its fingertips and lets it slide or fall. ``seat_in_palm`` moves the target of a topology
-in ``SEAT_GAPS`` toward the palm (forward along the approach by at most ``SEAT_DEPTH``,
-across it by at most ``lateral_reach``) to the candidate nearest the palm, but no nearer
-than the topology's gap, that clears the hand model by ``SEAT_MARGIN``; a target already
-that near is left as it is. wp: every one of the 10 drops of run v18's dynamic evaluation
-(100 receivers) had the bar more than 20 mm from the keypoints' palm (the held ones: median
-18 mm); seated at 12 mm, 9 of those 10 receivers held (the tenth's closing fingers never reach
-the bar). wh: its 8 drops were receivers whose ring or middle fingertip curls into the
-cylinder at eq. 1's point, the cylinder 20.6 to 27.9 mm from the palm after the clearance
-step (every held one nearer than 20.5 mm), and for 6 of them no move within 20 mm sideways
-cleared the fingers nearer the palm. Turned about the palm normal by 5 to 20 degrees (a
-diagonal power grasp, as a person holds a bar), the cylinder passes the curled fingertip
-and seats at its 15 mm gap: ``SEAT_TILTS`` gives the largest turn, tried in steps of
-``TILT_STEP``, the smallest turns first (v18, dynamic: of the 8 dropped receivers 7 held; of
-19 such validation receivers outside the evaluation's seeds, 0 held unseated, 19 seated).
-
-``refined_object_pose`` first moves the eq. 1 pose by the topology's ``HOLD_OFFSETS_T``
-(where the closing hand holds the object better, measured by the closing check on
-receivers outside the evaluation's seeds), then applies ``clear_of_fingers``, then
-``seat_in_palm``.
+``refined_object_pose`` moves the eq. 1 pose by the topology's ``HOLD_OFFSETS_T``, then
+``clear_of_fingers`` (the smallest shift back along the object's approach direction, by
+at most ``max_shift``, and across it, by at most ``lateral_reach``, that clears every
+capsule by ``margin``; the shift of largest clearance if none does), then
+``seat_in_palm`` (a wrap grasp's target toward the palm, to its ``SEAT_GAPS`` gap,
+turning about the palm normal by up to ``SEAT_TILTS`` where a curled fingertip blocks
+the way). The fitted numbers live in ``handover_drake.tuning`` with their provenance;
+``benchmarks/target_clearance.py`` and ``benchmarks/closing_tolerance.py`` measure them.
 """
 
 from __future__ import annotations
@@ -61,12 +31,26 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
+from handover_drake.assets import add_package, model_url
 from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.preprocessing import palm_frame, palm_normal
-from handover_drake.grasp.topologies import get_topology
 from handover_drake.hand.keypoints import BONES, FINGERTIPS, KEYPOINT_INDEX, WRIST
-from handover_drake.models import add_package, model_url
-from handover_drake.object_holds import approach_direction
+from handover_drake.hand.topologies import TOPOLOGY_TABLE, get_topology
+from handover_drake.tuning import (
+    APPROACH_FROM_T,
+    EDGE_RADIUS,
+    HOLD_OFFSETS_T,
+    LATERAL_REACH,
+    MAX_SHIFT,
+    PALM_EDGE_DEPTH,
+    PALM_EDGE_LENGTH,
+    PALM_RADIAL_EXTENT,
+    SEAT_DEPTH,
+    SEAT_GAPS,
+    SEAT_MARGIN,
+    SEAT_TILTS_DEG,
+    TILT_STEP_DEG,
+)
 
 FINGER_RADIUS = 0.0095  # m: a finger's half thickness (SVH proximal links, an adult's fingers)
 # The palm's surface, in front of the plane of the wrist and knuckle keypoints along the palm
@@ -84,47 +68,29 @@ _PALM_GRID = 10  # points per side of the palm's grid (about 9 mm apart on the S
 # cannot model it (capsules reaching it also reached 9.5 mm beyond it and moved the card out of
 # its pinch: held 24 -> 12 of 24 validation receivers), so the edge is a strip of points of
 # radius EDGE_RADIUS under the face.
-PALM_RADIAL_EXTENT = 0.0124  # m
-PALM_EDGE_LENGTH = 0.0645  # m
-PALM_EDGE_DEPTH = 0.0425  # m
-EDGE_RADIUS = 0.001  # m
 _EDGE_ROWS = 5  # rows of the strip, from beside the knuckle out to the edge (3 mm apart)
 _EDGE_COLUMNS = 33  # points per row, from the knuckle toward the wrist (2 mm apart)
 STEP = 0.001  # m
 DEFAULT_MARGIN = 0.0  # m
-DEFAULT_MAX_SHIFT = 0.03  # m
-LATERAL_REACH = 0.008  # m
+DEFAULT_MAX_SHIFT = MAX_SHIFT
 LATERAL_STEP = 0.002  # m
-# Where the closing hand holds the object better than at eq. 1's point (m, in T), by the
-# closing check (benchmarks/closing_tolerance.py) on receivers outside the evaluation's
-# seeds. rc: the disk 6 mm toward the wrist along its axis and 3 mm along -y (12
-# receivers: held 9 at eq. 1's point, 12 at 4 and at 8 mm along (0, -0.5, -0.85)). wt: the
-# card 2 mm deeper between the thumb and the index, along (1, 1, 0) (24 receivers: held 22
-# at eq. 1's point, 24 at 2 and at 4 mm along x, y, (1, 1, 0) or (1, 1, 1), one touching
-# at every offset), and 2 mm more along x: a policy that comes in along +x closes 2.5 mm
-# short along x, out of that window (the end-to-end evaluation on 50 wt receivers outside
-# its seeds, ``evaluate --topologies wt --seed 500 --trials 50``: run v16 80 % -> 94 %, run
-# v15, which comes in along +z, 98 % either way). wp, rp: 2 mm deeper along the approach
-# (-x), as the evaluation's hand closes when the object is 3 mm away
-# (``evaluate.CLOSING_GATE``), i.e. about 3 mm back along the approach (24 receivers, held at -3, -2, 0, +1, +3 mm along x: wp 23, 23, 23,
-# 21, 19; rp 21, 21, 21, 21, 16).
-HOLD_OFFSETS_T: dict[str, tuple[float, float, float]] = {"rc": (0.0, -0.003, -0.0051),
-                                                         "wt": (0.0034142, 0.0014142, 0.0),
-                                                         "wp": (-0.002, 0.0, 0.0),
-                                                         "rp": (-0.002, 0.0, 0.0)}
-# The gap (m) between a wrap grasp's object and the keypoints' palm (``palm_points``) that
-# ``seat_in_palm`` moves the target to (module docstring).
-SEAT_GAPS: dict[str, float] = {"wp": 0.012, "wh": 0.015}
-SEAT_DEPTH = 0.03  # m: how far forward along the approach a target may be seated
-# The largest turn (rad) about the palm normal by which ``seat_in_palm`` may seat a target
-# (module docstring), and its step.
-SEAT_TILTS: dict[str, float] = {"wh": np.deg2rad(30.0)}
-TILT_STEP = np.deg2rad(5.0)
-SEAT_MARGIN = 0.001  # m: the clearance to the hand model a seated target keeps
+SEAT_TILTS: dict[str, float] = {code: np.deg2rad(deg) for code, deg in SEAT_TILTS_DEG.items()}
+TILT_STEP = np.deg2rad(TILT_STEP_DEG)
 _POINTS_PER_BONE = 8
 _CHUNK = 512  # candidate shifts evaluated at once
 _CHUNK_POINTS = 16384  # shifted points a signed distance evaluates at once (a few arrays fit in L2)
 _THUMB_TIP = FINGERTIPS["thumb"]
+
+
+def approach_direction(object_name: str) -> np.ndarray:
+    """The unit direction (3,) in T that ``object_name`` approaches its target from
+    (``tuning.APPROACH_FROM_T``; +x, the palm normal, unless listed); ValueError naming
+    an unknown object."""
+    known = {topology.object_name for topology in TOPOLOGY_TABLE}
+    if object_name not in known:
+        raise ValueError(f"unknown object {object_name!r}; known: {sorted(known)}")
+    direction = np.asarray(APPROACH_FROM_T.get(object_name, (1.0, 0.0, 0.0)), dtype=float)
+    return direction / np.linalg.norm(direction)
 
 
 def _shape_sdf(shape):

@@ -39,12 +39,16 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation, MultibodyPlant
+from pydrake.multibody.plant import (
+    AddMultibodyPlantSceneGraph,
+    DiscreteContactApproximation,
+    MultibodyPlant,
+)
 from pydrake.multibody.tree import Frame, ModelInstanceIndex, PdControllerGains
 from pydrake.systems.framework import DiagramBuilder
 
+from handover_drake.assets import add_package, model_url
 from handover_drake.hand.keypoints import KEYPOINT_NAMES
-from handover_drake.models import add_package, model_url
 
 SCHUNK_MODEL: str = "schunk_svh_right"
 SCHUNK_SDF: str = "schunk_svh_right.sdf"

@@ -34,8 +34,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from handover_drake.grasp import TOPOLOGIES, get_topology
-from handover_drake.hand.schunk import SCHUNK_ACTUATED_JOINTS, SCHUNK_LOWER, SCHUNK_UPPER
+
+from handover_drake.hand.schunk import (
+    SCHUNK_ACTUATED_JOINTS,
+    SCHUNK_LOWER,
+    SCHUNK_UPPER,
+)
+from handover_drake.hand.topologies import TOPOLOGIES, get_topology
 
 # Driver order: Thumb_Flexion, Thumb_Opposition, Index_Finger_Distal, Index_Finger_Proximal,
 # Middle_Finger_Distal, Middle_Finger_Proximal, Ring_Finger, Pinky, Finger_Spread.

@@ -10,8 +10,16 @@ from handover_drake.perception.detector import (
     HandDetection,
     HandKeypointDetectorBackend,
 )
-from handover_drake.perception.ground_truth import GroundTruthHandDetector, KeypointNoise
-from handover_drake.perception.image_io import BadImageError, RgbImage, load_rgb, to_rgb8
+from handover_drake.perception.ground_truth import (
+    GroundTruthHandDetector,
+    KeypointNoise,
+)
+from handover_drake.perception.image_io import (
+    BadImageError,
+    RgbImage,
+    load_rgb,
+    to_rgb8,
+)
 from handover_drake.perception.lifting import lift_to_camera, mirror_to_right_hand
 
 __all__ = [

@@ -16,7 +16,11 @@ from pydrake.math import RigidTransform
 
 from handover_drake.hand.keypoints import NUM_KEYPOINTS
 from handover_drake.perception.detector import (
-    CameraIntrinsics, DetectionStatus, HandDetection, HandKeypointDetectorBackend)
+    CameraIntrinsics,
+    DetectionStatus,
+    HandDetection,
+    HandKeypointDetectorBackend,
+)
 
 
 @dataclass(frozen=True)

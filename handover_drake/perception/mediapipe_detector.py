@@ -31,13 +31,17 @@ import cv2
 import numpy as np
 
 from handover_drake.perception.detector import (
-    CameraIntrinsics, DetectionStatus, HandDetection, HandKeypointDetectorBackend)
+    CameraIntrinsics,
+    DetectionStatus,
+    HandDetection,
+    HandKeypointDetectorBackend,
+)
 from handover_drake.perception.image_io import BadImageError, to_rgb8
 from handover_drake.perception.lifting import lift_to_camera
 
 MISSING_MEDIAPIPE_MESSAGE = (
-    'the MediaPipe backend needs the optional extra: pip install "handover_drake[vision]" '
-    "(mediapipe==0.10.14)")
+    'the MediaPipe backend needs the [vision] extra (mediapipe==0.10.14): from a source checkout, '
+    'pip install -e ".[vision]" in a venv of its own (see the README)')
 DUPLICATE_IOU: float = 0.5  # two detections whose landmark boxes overlap this much are one hand
 MIN_INSIDE_FRACTION: float = 0.7  # a hand with fewer landmarks inside the image is one seen in the padding
 

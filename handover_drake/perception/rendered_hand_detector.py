@@ -23,9 +23,18 @@ from pydrake.geometry import Box, Capsule, Role, Sphere
 from pydrake.math import RigidTransform
 
 from handover_drake.hand.keypoints import NUM_KEYPOINTS
-from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER, SchunkKinematics, set_schunk_posture
+from handover_drake.hand.schunk import (
+    SCHUNK_LOWER,
+    SCHUNK_UPPER,
+    SchunkKinematics,
+    set_schunk_posture,
+)
 from handover_drake.perception.detector import (
-    CameraIntrinsics, DetectionStatus, HandDetection, HandKeypointDetectorBackend)
+    CameraIntrinsics,
+    DetectionStatus,
+    HandDetection,
+    HandKeypointDetectorBackend,
+)
 from handover_drake.perception.image_io import BadImageError, to_rgb8
 
 # Skin colour of the SVH's rendered material (diffuse 0.87 0.67 0.54) in OpenCV HSV (H in 0..180).
@@ -167,7 +176,10 @@ class RenderedHandDetector(HandKeypointDetectorBackend):
         q, cost = min((self._fit(residual, q0) for q0 in starts), key=lambda f: f[1])
         rms = self._rms(residual, q, len(p_H))
         if rms > RETRY_RMS_M:  # likely a local minimum (e.g. the thumb's opposition): restart from the grasp templates
-            from handover_drake.hand.schunk_postures import CLOSED_POSTURES, WAITING_POSTURES
+            from handover_drake.hand.schunk_postures import (
+                CLOSED_POSTURES,
+                WAITING_POSTURES,
+            )
 
             templates = [*WAITING_POSTURES.values(), *CLOSED_POSTURES.values()]
             q, cost = min([(q, cost)] + [self._fit(residual, q0) for q0 in templates], key=lambda f: f[1])

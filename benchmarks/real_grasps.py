@@ -1,0 +1,356 @@
+"""Grasp recognition on real photos: ``../shared/real_grasps`` (62 labelled, 22 of them ``../shared/real_hands``).
+
+    .venv-vision/bin/python benchmarks/real_grasps.py [--shared ../shared] [--out out/real_grasps]
+        [--keypoints-cache FILE] [--model PATH] [--threshold P]
+
+Each photo of ``real_grasps/labels.json`` goes through the recogniser's own path
+(``grasp.recognition.recognize_image``: MediaPipe, 60° field of view), left hands are
+mirrored, and ``predict_fn`` (default: the shipped classifier, or ``--model``) gives the
+six topology probabilities. The keypoints are cached (``--keypoints-cache``, default
+``<out>/keypoints.npz``) and detected again only when the image list changes, so
+MediaPipe (the ``[vision]`` extra) is needed only then; scoring another classifier
+reuses them.
+
+Scored: hands found (overall, per label); top-1 accuracy on found hands with a grasp
+label (label != none), strict and with the labellers' second choice (``alt``) counting
+half, over all labels and over the sure ones (confidence medium/high); per-source
+accuracy; the confusion matrix (rows true label incl. none, columns predicted and "no
+hand"); calibration (10-bin reliability diagram of top-1 probability vs accuracy,
+expected calibration error); the abstention trade-off (abstain when the top probability
+is below t, t = 0.30..0.99: share of found grasp hands answered, accuracy on those, share
+of found ``none`` hands abstained); the mean top probability on wrong answers and on
+``none`` hands. Writes ``results.json`` (atomically) and three PNGs into ``--out``;
+the last printed line is a one-line summary.
+
+The photos stay in ``../shared`` (their licences): nothing here copies them. The shipped
+classifier never saw them; a model fitted on them must be scored leave-one-source-out
+(``../shared/real_grasps/README.md``), e.g. by calling :func:`score` per held-out source.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from handover_drake.files import write_atomic_with, write_text_atomic
+from handover_drake.grasp import TOPOLOGIES
+from handover_drake.grasp.real_photos import LABELS, SURE, GraspPhoto, Hand, SetupError, detect_keypoints, load_labels
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_SHARED = REPO.parent / "shared"
+THRESHOLDS = np.round(np.arange(0.30, 0.995, 0.01), 2)
+PRINTED_THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
+NUM_BINS = 10
+PredictFn = Callable[[np.ndarray], np.ndarray]  # right-hand keypoints (N, 21, 3) -> probabilities (N, 6)
+
+
+def default_predict_fn(model: Path | None = None) -> PredictFn:
+    """``predict_proba`` of the classifier in ``model`` (default: the shipped one)."""
+    from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
+
+    return GraspClassifier.load(model or DEFAULT_MODEL_PATH).predict_proba
+
+
+def _credit(predicted: str, record: GraspPhoto) -> float:
+    return 1.0 if predicted == record.label else 0.5 if predicted == record.alt else 0.0
+
+
+def _accuracy(rows: list[dict]) -> dict:
+    return {"n": len(rows), "strict": _mean([r["correct"] for r in rows]),
+            "alt_half": _mean([r["credit"] for r in rows])}
+
+
+def _mean(values) -> float | None:
+    return float(np.mean(values)) if len(values) else None
+
+
+def score(records: list[GraspPhoto], hands: dict[str, Hand], predict_fn: PredictFn,
+          threshold: float | None = None) -> dict:
+    """All metrics (see the module docstring) of ``predict_fn`` on the hands found in ``records``' photos.
+
+    A hand the classifier's keypoint validation rejects counts as not found (listed in ``rejected``).
+    ``threshold``: also score abstaining below it (``at_threshold``, an "abstain" column in the confusion).
+    """
+    from handover_drake.grasp.validation import validate_keypoints
+
+    rows, rejected, keypoints = [], [], []
+    for record in records:
+        hand = hands[record.image]
+        row = {"image": record.image, "source": record.source, "label": record.label, "alt": record.alt,
+               "confidence": record.confidence, "found": hand.found, "handedness": hand.handedness,
+               "attempt": hand.attempt, "predicted": None, "top_p": None, "probabilities": None,
+               "correct": None, "credit": None}
+        if hand.found:
+            try:
+                keypoints.append(validate_keypoints(hand.right_hand()))
+            except ValueError as exc:
+                rejected.append({"image": record.image, "error": str(exc)})
+                row["found"] = False
+        rows.append(row)
+    scored = [(row, record) for row, record in zip(rows, records) if row["found"]]
+    probabilities = (np.asarray(predict_fn(np.array(keypoints)), dtype=float).reshape(-1, len(TOPOLOGIES))
+                     if keypoints else np.zeros((0, len(TOPOLOGIES))))
+    for (row, record), p in zip(scored, probabilities):
+        predicted = TOPOLOGIES[int(p.argmax())]
+        row.update(predicted=predicted, top_p=float(p.max()),
+                   probabilities=dict(zip(TOPOLOGIES, np.round(p, 4).tolist())),
+                   correct=float(predicted == record.label), credit=_credit(predicted, record))
+    found = [row for row in rows if row["found"]]
+    grasp = [row for row in found if row["label"] != "none"]
+    none = [row for row in found if row["label"] == "none"]
+    return {
+        "photos": len(rows), "found": len(found), "rejected": rejected,
+        "per_label": {label: _label_counts([r for r in rows if r["label"] == label], label) for label in LABELS},
+        "accuracy": {"all": _accuracy(grasp), "sure": _accuracy([r for r in grasp if r["confidence"] in SURE])},
+        "per_source": {source: {"photos": sum(r["source"] == source for r in rows),
+                                "found": sum(r["source"] == source for r in found),
+                                **_accuracy([r for r in grasp if r["source"] == source])}
+                       for source in sorted({r.source for r in records})},
+        "confusion": confusion(rows, threshold),
+        "calibration": calibration(grasp),
+        "abstention": [abstention(grasp, none, t) for t in THRESHOLDS],
+        "mean_top_p": {"correct": _mean([r["top_p"] for r in grasp if r["correct"]]),
+                       "wrong": _mean([r["top_p"] for r in grasp if not r["correct"]]),
+                       "none": _mean([r["top_p"] for r in none])},
+        "threshold": threshold,
+        "at_threshold": None if threshold is None else abstention(grasp, none, threshold),
+        "per_photo": rows,
+    }
+
+
+def _label_counts(rows: list[dict], label: str) -> dict:
+    found = [r for r in rows if r["found"]]
+    return {"photos": len(rows), "found": len(found), **(_accuracy(found) if label != "none" else {}),
+            "mean_top_p": _mean([r["top_p"] for r in found])}
+
+
+def confusion(rows: list[dict], threshold: float | None = None) -> dict:
+    """Counts: rows the true labels (``LABELS``), columns the predictions and "no hand"
+    (and "abstain", below ``threshold``)."""
+    columns = [*TOPOLOGIES, "no hand"] + ([] if threshold is None else ["abstain"])
+    matrix = np.zeros((len(LABELS), len(columns)), dtype=int)
+    for r in rows:
+        if not r["found"]:
+            column = "no hand"
+        elif threshold is not None and r["top_p"] < threshold:
+            column = "abstain"
+        else:
+            column = r["predicted"]
+        matrix[LABELS.index(r["label"]), columns.index(column)] += 1
+    return {"rows": list(LABELS), "columns": columns, "matrix": matrix.tolist()}
+
+
+def calibration(rows: list[dict], num_bins: int = NUM_BINS) -> dict:
+    """Reliability bins of top-1 probability vs strict accuracy, and the expected calibration error."""
+    p = np.array([r["top_p"] for r in rows])
+    correct = np.array([r["correct"] for r in rows])
+    index = np.minimum((p * num_bins).astype(int), num_bins - 1)
+    bins, ece = [], 0.0
+    for b in range(num_bins):
+        inside = index == b
+        n = int(inside.sum())
+        bins.append({"lo": b / num_bins, "hi": (b + 1) / num_bins, "n": n,
+                     "confidence": float(p[inside].mean()) if n else None,
+                     "accuracy": float(correct[inside].mean()) if n else None})
+        if n:
+            ece += n / len(p) * abs(p[inside].mean() - correct[inside].mean())
+    return {"bins": bins, "ece": float(ece) if len(p) else None}
+
+
+def abstention(grasp: list[dict], none: list[dict], threshold: float) -> dict:
+    """Abstaining below ``threshold``: found grasp hands answered, accuracy on them, found none hands abstained."""
+    answered = [r for r in grasp if r["top_p"] >= threshold]
+    return {"threshold": float(threshold), "grasp_answered": _mean([r["top_p"] >= threshold for r in grasp]),
+            "accuracy_answered": _mean([r["correct"] for r in answered]),
+            "none_abstained": _mean([r["top_p"] < threshold for r in none])}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    write_atomic_with(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    _pyplot().close(fig)
+    return path
+
+
+def plot_confusion(metrics: dict, path: Path, title: str) -> Path:
+    """The confusion matrix as a PNG: counts, shaded by the share of the row."""
+    plt = _pyplot()
+    conf = metrics["confusion"]
+    matrix = np.array(conf["matrix"])
+    share = matrix / np.maximum(matrix.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(5.6, 4.4))
+    ax.imshow(share, cmap="Blues", vmin=0, vmax=1)
+    for i, j in np.ndindex(matrix.shape):
+        if matrix[i, j]:
+            ax.text(j, i, str(matrix[i, j]), ha="center", va="center",
+                    color="white" if share[i, j] > 0.5 else "black", fontsize=9)
+    ax.set_xticks(range(len(conf["columns"])), conf["columns"], rotation=30)
+    ax.set_yticks(range(len(conf["rows"])), [f"{label} ({n})" for label, n in zip(conf["rows"], matrix.sum(1))])
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true label (photos)")
+    ax.set_title(title, fontsize=9)
+    return _save(fig, path)
+
+
+def plot_reliability(metrics: dict, path: Path, title: str) -> Path:
+    """The reliability diagram as a PNG: accuracy per top-1 probability bin against the diagonal."""
+    plt = _pyplot()
+    cal = metrics["calibration"]
+    fig, ax = plt.subplots(figsize=(4.4, 4.2))
+    ax.plot([0, 1], [0, 1], "k--", lw=1, label="calibrated")
+    for b in cal["bins"]:
+        if b["n"]:
+            ax.bar(b["lo"], b["accuracy"], width=b["hi"] - b["lo"], align="edge", color="tab:blue",
+                   edgecolor="white", alpha=0.8)
+            ax.plot(b["confidence"], b["accuracy"], "o", color="tab:red", ms=4)
+            ax.text(0.5 * (b["lo"] + b["hi"]), b["accuracy"] + 0.02, str(b["n"]), ha="center", fontsize=8)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1.05)
+    ax.set_xlabel("top-1 probability")
+    ax.set_ylabel("accuracy (found grasp hands)")
+    ax.set_title(f"{title}\nECE {_num(cal['ece'])}; n per bin above the bars", fontsize=9)
+    ax.legend(loc="upper left", fontsize=8)
+    return _save(fig, path)
+
+
+def plot_abstention(metrics: dict, path: Path, title: str) -> Path:
+    """The abstention trade-off as a PNG, against the threshold."""
+    plt = _pyplot()
+    rows = metrics["abstention"]
+    t = [r["threshold"] for r in rows]
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    for key, label in (("grasp_answered", "grasp hands answered"), ("accuracy_answered", "accuracy on answered"),
+                       ("none_abstained", "none hands abstained")):
+        ax.plot(t, [np.nan if r[key] is None else r[key] for r in rows], label=label)
+    ax.set_xlabel("threshold on the top probability (abstain below)")
+    ax.set_ylabel("share of found hands")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.0f}%"
+
+
+def _num(x: float | None) -> str:
+    return "-" if x is None else f"{x:.2f}"
+
+
+def print_table(title: str, headers: list[str], rows: list[list]) -> None:
+    """A plain-text table: the first column left-aligned, the others right-aligned."""
+    cells = [headers] + [[str(c) for c in row] for row in rows]
+    widths = [max(len(row[i]) for row in cells) for i in range(len(headers))]
+    print(f"\n{title}")
+    for k, row in enumerate(cells):
+        print("  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))))
+        if k == 0:
+            print("  ".join("-" * w for w in widths))
+
+
+def print_report(metrics: dict) -> None:
+    """The tables of ``metrics``."""
+    print_table("per label (accuracy on found hands)", ["label", "photos", "found", "strict", "alt half", "mean top p"],
+                [[label, m["photos"], m["found"], _pct(m.get("strict")), _pct(m.get("alt_half")), _num(m["mean_top_p"])]
+                 for label, m in metrics["per_label"].items()])
+    acc = metrics["accuracy"]
+    print_table("accuracy on found hands with a grasp label", ["labels", "hands", "strict", "alt half"],
+                [["all", acc["all"]["n"], _pct(acc["all"]["strict"]), _pct(acc["all"]["alt_half"])],
+                 ["sure (medium/high)", acc["sure"]["n"], _pct(acc["sure"]["strict"]), _pct(acc["sure"]["alt_half"])]])
+    print_table("per source", ["source", "photos", "found", "grasp hands", "strict", "alt half"],
+                [[s, m["photos"], m["found"], m["n"], _pct(m["strict"]), _pct(m["alt_half"])]
+                 for s, m in sorted(metrics["per_source"].items(), key=lambda kv: -kv[1]["photos"])])
+    conf = metrics["confusion"]
+    print_table("confusion (rows true, columns predicted)", ["true \\ pred", *conf["columns"]],
+                [[label, *counts] for label, counts in zip(conf["rows"], conf["matrix"])])
+    cal = metrics["calibration"]
+    print_table(f"reliability (found grasp hands; ECE {_num(cal['ece'])})", ["top-1 p", "hands", "mean p", "accuracy"],
+                [[f"{b['lo']:.1f}-{b['hi']:.1f}", b["n"], _num(b["confidence"]), _pct(b["accuracy"])]
+                 for b in cal["bins"] if b["n"]])
+    printed = [r for r in metrics["abstention"] if r["threshold"] in PRINTED_THRESHOLDS]
+    if metrics["at_threshold"] is not None and metrics["threshold"] not in PRINTED_THRESHOLDS:
+        printed = sorted(printed + [metrics["at_threshold"]], key=lambda r: r["threshold"])
+    print_table("abstention (abstain when top p < t; shares of found hands)",
+                ["t", "grasp answered", "accuracy answered", "none abstained"],
+                [[f"{r['threshold']:.2f}", _pct(r["grasp_answered"]), _pct(r["accuracy_answered"]),
+                  _pct(r["none_abstained"])] for r in printed])
+    top = metrics["mean_top_p"]
+    print(f"\nmean top probability: correct {_num(top['correct'])}, wrong {_num(top['wrong'])}, "
+          f"none hands {_num(top['none'])}")
+    for r in metrics["rejected"]:
+        print(f"rejected by the classifier's validation: {r['image']}: {r['error']}")
+
+
+def summary_line(metrics: dict) -> str:
+    """The one-line summary (at ``--threshold``, or p < 0.5 without one)."""
+    at = metrics["at_threshold"] or next(r for r in metrics["abstention"] if r["threshold"] == 0.5)
+    acc = metrics["accuracy"]
+    grasp_photos = sum(m["photos"] for label, m in metrics["per_label"].items() if label != "none")
+    return (f"real_grasps: found {metrics['found']}/{metrics['photos']}, accuracy {_pct(acc['all']['strict'])} "
+            f"of {acc['all']['n']} found grasp hands of {grasp_photos} (alt half {_pct(acc['all']['alt_half'])}, "
+            f"sure labels {_pct(acc['sure']['strict'])}), ECE {_num(metrics['calibration']['ece'])}, "
+            f"none->uncertain {_pct(at['none_abstained'])} at p<{at['threshold']:g}")
+
+
+def add_data_arguments(parser: argparse.ArgumentParser) -> None:
+    """--shared, --out, --keypoints-cache (shared with ``real_vs_synthetic.py``)."""
+    parser.add_argument("--shared", type=Path, default=DEFAULT_SHARED,
+                        help=f"folder holding real_grasps/ and real_hands/ (default {DEFAULT_SHARED})")
+    parser.add_argument("--out", type=Path, default=Path("out/real_grasps"), help="output folder")
+    parser.add_argument("--keypoints-cache", type=Path, default=None,
+                        help="MediaPipe's keypoints per photo (default <out>/keypoints.npz)")
+
+
+def load_hands(args: argparse.Namespace) -> tuple[list[GraspPhoto], dict[str, Hand]]:
+    """The labelled photos and their hands, for ``add_data_arguments``' arguments; SetupError if unavailable."""
+    records = load_labels(args.shared)
+    return records, detect_keypoints(records, args.keypoints_cache or args.out / "keypoints.npz")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add_data_arguments(parser)
+    parser.add_argument("--model", type=Path, default=None,
+                        help="grasp classifier weights (default: the shipped model)")
+    parser.add_argument("--threshold", type=float, default=None, help="abstain when the top probability is below P")
+    args = parser.parse_args(argv)
+    if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
+        parser.error(f"--threshold must be in [0, 1], got {args.threshold}")
+    try:
+        records, hands = load_hands(args)
+        predict_fn = default_predict_fn(args.model)
+    except (SetupError, FileNotFoundError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    metrics = score(records, hands, predict_fn, args.threshold)
+    model = str(args.model or "shipped model")
+    metrics.update(model=model, shared=str(args.shared))
+    title = f"{len(records)} real photos, {model}"
+    figures = [plot_confusion(metrics, args.out / "confusion.png", title),
+               plot_reliability(metrics, args.out / "reliability.png", title),
+               plot_abstention(metrics, args.out / "abstention.png", title)]
+    write_text_atomic(args.out / "results.json", json.dumps(metrics, indent=1) + "\n")
+    print_report(metrics)
+    print(f"\nwrote {args.out / 'results.json'}, " + ", ".join(map(str, figures)))
+    print(summary_line(metrics))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,123 @@
+"""Draws the six receiver posture templates on the Schunk SVH (21-keypoint skeletons, 3D).
+
+``python -m handover_drake.hand.draw_postures --out docs/figures/schunk_postures.png``
+One panel per topology: the waiting skeleton (solid, one colour per finger), the closed one (thin, dashed) and
+the topology's object (wireframe) at its target pose, all in the SVH base_link frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from pydrake.geometry import Box, Cylinder, Sphere  # noqa: E402
+from pydrake.multibody.parsing import Parser  # noqa: E402
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph  # noqa: E402
+from pydrake.systems.framework import DiagramBuilder  # noqa: E402
+
+from handover_drake.assets import add_package, model_url  # noqa: E402
+from handover_drake.files import write_atomic_with
+from handover_drake.grasp import TOPOLOGIES, get_topology  # noqa: E402
+from handover_drake.grasp.pose_estimation import estimate_object_pose  # noqa: E402
+from handover_drake.hand.keypoints import BONES, FINGER_CHAINS, WRIST  # noqa: E402
+from handover_drake.hand.schunk import SchunkKinematics  # noqa: E402
+from handover_drake.hand.schunk_postures import (  # noqa: E402
+    CLOSED_POSTURES,
+    WAITING_POSTURES,
+)
+
+FINGER_COLOURS = {"thumb": "tab:red", "index": "tab:orange", "middle": "tab:green", "ring": "tab:purple",
+                  "little": "tab:brown"}
+
+
+def object_shape(object_name: str):
+    """The collision shape (Sphere, Cylinder or Box) of ``models/sdf/objects/<object_name>.sdf``."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    (instance,) = add_package(Parser(plant)).AddModels(url=model_url(f"objects/{object_name}.sdf"))
+    plant.Finalize()
+    body = plant.GetBodyByName("object", instance)
+    (geometry_id,) = plant.GetCollisionGeometriesForBody(body)
+    return scene_graph.model_inspector().GetShape(geometry_id)
+
+
+def shape_wireframe(shape, n: int = 16) -> list[np.ndarray]:
+    """Polylines (each (k, 3)) outlining ``shape`` in its own frame."""
+    u = np.linspace(0.0, 2.0 * np.pi, 2 * n + 1)
+    lines = []
+    if isinstance(shape, Sphere):
+        r = shape.radius()
+        for a in np.linspace(0.0, np.pi, n // 2, endpoint=False):
+            lines.append(np.column_stack([r * np.cos(u) * np.cos(a), r * np.cos(u) * np.sin(a), r * np.sin(u)]))
+        for h in np.linspace(-0.8, 0.8, 5):
+            lines.append(np.column_stack([r * np.sqrt(1 - h * h) * np.cos(u), r * np.sqrt(1 - h * h) * np.sin(u),
+                                          np.full_like(u, r * h)]))
+    elif isinstance(shape, Cylinder):
+        r, half = shape.radius(), shape.length() / 2
+        for zc in (-half, half):
+            lines.append(np.column_stack([r * np.cos(u), r * np.sin(u), np.full_like(u, zc)]))
+        for a in np.linspace(0.0, 2.0 * np.pi, 8, endpoint=False):
+            lines.append(np.array([[r * np.cos(a), r * np.sin(a), -half], [r * np.cos(a), r * np.sin(a), half]]))
+    elif isinstance(shape, Box):
+        h = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+        for i in range(8):
+            for j in range(i + 1, 8):
+                if np.sum(corners[i] != corners[j]) == 1:
+                    lines.append(corners[[i, j]])
+    else:
+        raise ValueError(f"cannot draw shape {type(shape).__name__}")
+    return lines
+
+
+def draw(out: Path) -> None:
+    kinematics = SchunkKinematics()
+    fig = plt.figure(figsize=(15, 10))
+    for panel, code in enumerate(TOPOLOGIES, start=1):
+        topology = get_topology(code)
+        ax = fig.add_subplot(2, 3, panel, projection="3d")
+        p_wait = kinematics.keypoints(WAITING_POSTURES[code])
+        p_closed = kinematics.keypoints(CLOSED_POSTURES[code])
+        X_BO = estimate_object_pose(p_wait, code)
+        for line in shape_wireframe(object_shape(topology.object_name)):
+            p = X_BO.multiply(line.T).T
+            ax.plot(p[:, 0], p[:, 1], p[:, 2], color="tab:blue", lw=0.6, alpha=0.6)
+        for a, b in BONES:
+            ax.plot(*p_closed[[a, b]].T, color="grey", lw=1.0, ls="--")
+        for finger, colour in FINGER_COLOURS.items():
+            chain = (WRIST,) + FINGER_CHAINS[finger]
+            ax.plot(*p_wait[list(chain)].T, color=colour, lw=2.5, label=finger if panel == 1 else None)
+        ax.scatter(*p_wait.T, color="black", s=8)
+        ax.set_title(f"{code}: {topology.name}\nobject: {topology.object_name}", fontsize=11)
+        centre = np.array([-0.02, 0.04, 0.12])
+        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+            setter(c - 0.1, c + 0.1)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y: palm normal")
+        ax.set_zlabel("z: fingers")
+        ax.view_init(elev=20, azim=60)
+    fig.legend(loc="lower center", ncol=5, title="waiting posture (closed: grey dashed; object at its target: blue)")
+    fig.suptitle("Schunk SVH receiver postures, seen from the palm side (base_link frame)", fontsize=13)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
+    try:
+        write_atomic_with(out, lambda tmp: fig.savefig(tmp, dpi=110))
+    finally:
+        plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("docs/figures/schunk_postures.png"))
+    args = parser.parse_args(argv)
+    draw(args.out)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

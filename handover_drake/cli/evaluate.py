@@ -1,0 +1,83 @@
+"""``python -m handover_drake.evaluate RUN_DIR``: the paper's protocol on a trained policy and
+the straight-line servo (``evaluation.runner``; ``--help`` lists the options)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from handover_drake.cli.errors import EXIT_NOTHING_SUCCEEDED, EXIT_OK, run_command
+from handover_drake.evaluation.runner import (
+    DEFAULT_SCENARIO,
+    FIDELITIES,
+    PARTIAL_FILE,
+    EvaluationSettings,
+    evaluate,
+)
+from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.rl.config import read_run_config
+from handover_drake.rl.run_folder import MODEL_FILES
+from handover_drake.trials.seeds import TEST_SEED_START
+from handover_drake.tuning import CLOSING_GATE
+
+EPILOG = """Time: a dynamic trial takes 5-15 s on one CPU core, so the full protocol (100 trials x 6
+topologies, policy and baseline: 1,200 trials) takes 80-120 min with --workers 2 on 2 cores;
+--no-baseline halves it; --fidelity kinematic runs in about a minute. A policy trained with
+`train --test` is untrained: about 0 % success is expected for it."""
+
+
+def parse_args(argv: list[str] | None) -> EvaluationSettings:
+    parser = argparse.ArgumentParser(prog="python -m handover_drake.evaluate", description=(
+        "Evaluate a PPO run and the straight-line servo baseline: seeded trials per topology, the hand "
+        "closing and holding (dynamic fidelity)."), epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=Path, help="a run folder of `python -m handover_drake.train`")
+    parser.add_argument("--trials", type=int, default=100, help="trials per topology (default 100)")
+    parser.add_argument("--topologies", nargs="+", default=list(TOPOLOGIES), choices=TOPOLOGIES, metavar="TOPOLOGY",
+                        help=f"topology codes, space-separated (default: all of {' '.join(TOPOLOGIES)})")
+    parser.add_argument("--model", choices=sorted(MODEL_FILES), default="best")
+    parser.add_argument("--seed", type=int, default=TEST_SEED_START,
+                        help=f"seed base (default {TEST_SEED_START}, the test range; below it, the validation range)")
+    parser.add_argument("--out", type=Path, help="output folder (default RUN_DIR/evaluation)")
+    parser.add_argument("--no-recording", action="store_true")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--workers", type=int, default=1, help="processes sharing the trials (default 1)")
+    parser.add_argument("--fidelity", choices=FIDELITIES, default="dynamic",
+                        help="kinematic: the training env, no closing check (default dynamic)")
+    parser.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                        help=f"named station scenario of the dynamic trials (default {DEFAULT_SCENARIO})")
+    parser.add_argument("--closing-gate", type=float, default=1000 * CLOSING_GATE,
+                        help=f"mm: the hand closes once the object is this close (default {1000 * CLOSING_GATE:g})")
+    parser.add_argument("--resume", action="store_true",
+                        help=f"keep the finished jobs of an interrupted evaluation ({PARTIAL_FILE}) and run the rest")
+    parser.add_argument("--rerun", nargs="+", default=[], choices=TOPOLOGIES, metavar="TOPOLOGY",
+                        help="run these topologies' trials of the finished evaluation (results.json) again, "
+                             "keeping the others")
+    parser.add_argument("--shield", type=float, metavar="MM",
+                        help="run both policies behind the clearance shield with this margin (mm)")
+    parser.add_argument("--no-baseline", action="store_true",
+                        help="run the trained policy's trials only, without the straight-line servo's")
+    args = parser.parse_args(argv)
+    return EvaluationSettings(
+        run_dir=args.run_dir, model=args.model, trials=args.trials, topologies=tuple(args.topologies), seed=args.seed,
+        fidelity=args.fidelity, scenario=args.scenario, closing_gate=args.closing_gate / 1000,
+        shield_margin=None if args.shield is None else args.shield / 1000, baseline=not args.no_baseline,
+        workers=args.workers, recordings=not args.no_recording, out_dir=args.out, progress=not args.no_progress,
+        resume=args.resume, rerun=tuple(args.rerun))
+
+
+SMOKE_TEST_STEPS = 10_000  # a run trained for fewer steps is a smoke test (train --test: 256)
+
+
+def main(argv: list[str] | None = None) -> int:
+    settings = parse_args(argv)
+    trained_steps = read_run_config(settings.run_dir).total_timesteps
+    if trained_steps < SMOKE_TEST_STEPS:
+        print(f"note: {settings.run_dir} trained for {trained_steps} steps only (a smoke test such as "
+              "`train --test`): expect about 0 % success")
+    results = evaluate(settings)
+    successes = sum(r["status"] == "SUCCESS" for r in results["trials"])
+    return EXIT_OK if successes else EXIT_NOTHING_SUCCEEDED
+
+
+if __name__ == "__main__":
+    run_command(main)

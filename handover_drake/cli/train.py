@@ -1,0 +1,77 @@
+"""``python -m handover_drake.train``: PPO on HandoverDrake-v0 (stable-baselines3).
+
+    python -m handover_drake.train [--preset NAME] [--run-dir DIR] [--n-envs N]
+                                   [--total-timesteps N] [--test]
+    python -m handover_drake.train --resume RUN_DIR
+    python -m handover_drake.train --preset dynamic --init-from RUN_DIR [--run-dir DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from handover_drake.cli.errors import run_command
+from handover_drake.files import write_text_atomic
+from handover_drake.rl.config import (
+    PRESETS_FILE,
+    load_preset,
+    preset_names,
+    read_run_config,
+    test_config,
+)
+from handover_drake.rl.envs.registration import ENV_ID
+from handover_drake.rl.training import train
+
+EPILOG = f"""presets ({PRESETS_FILE.relative_to(PRESETS_FILE.parents[2])}):
+  default   behaviour-cloned corridor servo, then PPO on the kinematic env, 600,000 steps
+            (about 20-25 min on 2 CPU cores; 8 envs in one process)
+  paper     the paper's hyperparameters, PPO alone, 20,000 episodes (hours)
+  dynamic   fine-tuning of a run (--init-from) in the dynamic fidelity (about an hour)
+--test shrinks any preset to seconds (a smoke test: its policy is untrained)."""
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m handover_drake.train", description="Train PPO on HandoverDrake-v0.",
+                                     epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--preset", default="default", choices=preset_names(), help="preset (default: default)")
+    parser.add_argument("--run-dir", type=Path, help="run folder (default runs/<env>_<preset>_<time>)")
+    parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue the run in RUN_DIR")
+    parser.add_argument("--init-from", type=Path, metavar="RUN_DIR",
+                        help="start from the policy of the run in RUN_DIR instead of behaviour cloning")
+    parser.add_argument("--n-envs", type=int, help="override the preset's number of envs")
+    parser.add_argument("--total-timesteps", type=int, help="override the preset's budget")
+    parser.add_argument("--test", action="store_true", help="shrink everything to seconds")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> Path:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parse_args(argv)
+    if args.resume is not None:
+        config = read_run_config(args.resume)
+        run_dir = args.resume
+    else:
+        config = load_preset(args.preset, ENV_ID)
+        if args.init_from is not None:
+            config = config.replace(init_from=str(args.init_from))
+        if args.test:
+            config = test_config(config)
+        run_dir = args.run_dir or Path("runs") / f"{ENV_ID}_{args.preset}_{time.strftime('%Y%m%d-%H%M%S')}"
+    overrides = {k: v for k, v in (("n_envs", args.n_envs), ("total_timesteps", args.total_timesteps)) if v}
+    if overrides:
+        config = config.replace(**overrides, total_episodes=0)
+        if args.resume is not None:
+            write_text_atomic(Path(run_dir) / "config.yml", config.to_yaml())
+    path = train(config, run_dir, resume=args.resume is not None, progress_bar=not args.no_progress, argv=argv)
+    if args.test:
+        print("--test: a smoke-test run of a few hundred steps; its policy is untrained, and evaluating it "
+              "gives about 0 % success by design")
+    return path
+
+
+if __name__ == "__main__":
+    run_command(main)

@@ -1,0 +1,62 @@
+"""The paper's 7-D observation: relative pose of the object O in the target T, and their distance.
+
+``handover_observation(X_WO, X_WT)`` = [p_TO (3, metres, in T), r_TO (3, radians: the
+rotation vector, axis * angle, of R_TO, in T; ``pose_error.relative_pose``), |p_TO|].
+The rotation vector is continuous and its components are the orientation errors
+(h, l, k) of eq. 2 about the target's x, y, z axes. Values are clipped to
+OBSERVATION_LOW/HIGH (the object never leaves the arm's reach, so the clip is a guard).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from handover_drake.geometry import relative_pose, vector_length
+
+OBSERVATION_SIZE = 7
+MAX_OFFSET = 3.0  # m: bound of each component of p_TO (the Sawyer reaches ~1.3 m)
+OBSERVATION_LOW = np.array([-MAX_OFFSET] * 3 + [-np.pi] * 3 + [0.0], dtype=np.float32)
+OBSERVATION_HIGH = np.array([MAX_OFFSET] * 3 + [np.pi] * 3 + [MAX_OFFSET * np.sqrt(3.0)], dtype=np.float32)
+
+
+def handover_observation(X_WO: RigidTransform, X_WT: RigidTransform) -> np.ndarray:
+    """The 7-vector [p_TO, rotation vector of R_TO, |p_TO|] (float32, within the bounds)."""
+    p_TO, r_TO = relative_pose(X_WO, X_WT)
+    return observation_of_relative_pose(p_TO, r_TO, vector_length(p_TO))
+
+
+def observation_of_relative_pose(p_TO: np.ndarray, r_TO: np.ndarray, distance: float) -> np.ndarray:
+    """``handover_observation`` from ``relative_pose``'s output and ``distance`` = |p_TO|,
+    for a caller that has them already."""
+    observation = np.empty(OBSERVATION_SIZE)
+    observation[:3], observation[3:6], observation[6] = p_TO, r_TO, distance
+    # np.clip's result, without its overhead; clipped in float64, then rounded to float32.
+    return np.minimum(np.maximum(observation, OBSERVATION_LOW), OBSERVATION_HIGH).astype(np.float32)
+
+
+def pose_from_free_body_state(state: np.ndarray) -> RigidTransform:
+    """X_WO from a free body's state (13: quaternion wxyz, p_WO, w, v), e.g. ``object.state``."""
+    q = np.asarray(state[:4], dtype=float)
+    return RigidTransform(Quaternion(q / np.linalg.norm(q)), np.asarray(state[4:7], dtype=float))
+
+
+class HandoverObservation(LeafSystem):
+    """Inputs ``object_state`` (13, the station's ``object.state``) and ``X_WT``
+    (abstract RigidTransform, the estimated target); output ``observations`` (7,
+    see ``handover_observation``)."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareVectorInputPort("object_state", 13)
+        self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
+        self.DeclareVectorOutputPort("observations", BasicVector(OBSERVATION_SIZE), self._calc,
+                                     prerequisites_of_calc={self.all_input_ports_ticket()})
+
+    def _calc(self, context, output) -> None:
+        X_WO = pose_from_free_body_state(self.GetInputPort("object_state").Eval(context))
+        X_WT = self.GetInputPort("X_WT").Eval(context)
+        output.SetFromVector(handover_observation(X_WO, X_WT))

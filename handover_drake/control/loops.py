@@ -1,0 +1,68 @@
+"""Loop builders: the control systems wired around a station already in a DiagramBuilder.
+
+``add_handover_loop``: the station's ``target.X_WT`` (or any X_WT port) -> TwistCommand,
+HandoverObservation, HumanHandContacts and HandoverReward, the twist's ``actions`` input
+left open (the training env feeds it). ``add_policy_loop``: the same, closed by a
+PpoPolicyController running a policy: the full loop receiver keypoints -> topology ->
+object pose -> observation -> policy -> twist command -> differential IK -> arm.
+"""
+
+from __future__ import annotations
+
+from pydrake.systems.framework import DiagramBuilder
+
+from handover_drake.control.clearance_shield import ClearanceShield
+from handover_drake.control.handover_observation import HandoverObservation
+from handover_drake.control.handover_reward import (
+    HandoverReward,
+    HumanHandContacts,
+    RewardWeights,
+)
+from handover_drake.control.ppo_policy_controller import PpoPolicyController
+from handover_drake.control.twist_command import TwistCommand, TwistScales
+from handover_drake.station.builder import HandoverStation
+from handover_drake.station.contacts import collision_geometries
+
+
+def add_handover_loop(builder: DiagramBuilder, station: HandoverStation, X_WT_port,
+                      scales: TwistScales = TwistScales(), weights: RewardWeights = RewardWeights(),
+                      shield: ClearanceShield | None = None):
+    """Adds TwistCommand, HandoverObservation, HumanHandContacts and HandoverReward around
+    ``station`` (already in ``builder``) with the target from ``X_WT_port``; returns
+    (twist, observation, contacts, reward) systems. The twist's ``actions`` input is left open.
+    A ``shield`` keeps the AR10 and the object clear of the receiver's hand
+    (``systems.clearance_shield``)."""
+    handles = station.handles
+    plant = station.plant()
+    twist = builder.AddNamedSystem("twist_command", TwistCommand(
+        scales, shield=shield, human=collision_geometries(plant, [handles.schunk]),
+        robot=collision_geometries(plant, [handles.ar10, handles.object])))
+    if shield is not None:
+        builder.Connect(station.GetOutputPort("query_object"), twist.GetInputPort("query_object"))
+    observation = builder.AddNamedSystem("observation", HandoverObservation())
+    contacts = builder.AddNamedSystem("human_hand_contacts", HumanHandContacts(
+        plant, [handles.schunk], [handles.sawyer, handles.ar10, handles.object]))
+    reward = builder.AddNamedSystem("reward", HandoverReward(weights))
+    object_state = station.GetOutputPort("object.state")
+    for system in (twist, observation, reward):
+        builder.Connect(object_state, system.GetInputPort("object_state"))
+        builder.Connect(X_WT_port, system.GetInputPort("X_WT"))
+    builder.Connect(twist.GetOutputPort("X_WO_desired"), station.GetInputPort("sawyer.X_WO_desired"))
+    builder.Connect(station.GetOutputPort("contact_results"), contacts.GetInputPort("contact_results"))
+    builder.Connect(station.GetOutputPort("query_object"), contacts.GetInputPort("query_object"))
+    builder.Connect(contacts.GetOutputPort("contact_count"), reward.GetInputPort("contact_count"))
+    return twist, observation, contacts, reward
+
+
+def add_policy_loop(builder: DiagramBuilder, station: HandoverStation, policy, scales: TwistScales = TwistScales(),
+                    shield: ClearanceShield | None = None):
+    """Closes the loop around ``station`` (already in ``builder``): its ``target.X_WT``
+    output -> observation -> PpoPolicyController(``policy``) -> TwistCommand ->
+    ``sawyer.X_WO_desired``, the command behind ``shield`` if one is given. Returns
+    (controller, twist, observation, contacts, reward) systems."""
+    twist, observation, contacts, reward = add_handover_loop(
+        builder, station, station.GetOutputPort("target.X_WT"), scales, shield=shield)
+    controller = builder.AddNamedSystem("ppo_policy_controller", PpoPolicyController(policy))
+    builder.Connect(observation.get_output_port(), controller.get_input_port())
+    builder.Connect(controller.get_output_port(), twist.GetInputPort("actions"))
+    return controller, twist, observation, contacts, reward

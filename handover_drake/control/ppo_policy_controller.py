@@ -1,0 +1,28 @@
+"""``PpoPolicyController``: any policy with ``act(observation) -> action`` as a Drake LeafSystem."""
+
+from __future__ import annotations
+
+from pydrake.systems.framework import LeafSystem
+
+from handover_drake.control.handover_observation import OBSERVATION_SIZE
+from handover_drake.control.twist_command import ACTION_SIZE, CONTROL_PERIOD
+
+
+class PpoPolicyController(LeafSystem):
+    """Input ``observations`` (7, HandoverObservation); output ``actions`` (6, in
+    [-1, 1]) held in discrete state, updated every ``period`` seconds (offset 0) with
+    ``policy.act`` (a trained policy, ``rl.run_folder.load_trained_policy``, or a servo of
+    ``control.servos``). The TwistCommand updating at the same instants reads the action
+    of the previous period (one control step of delay, as on a real robot)."""
+
+    def __init__(self, policy, period: float = CONTROL_PERIOD):
+        super().__init__()
+        self._policy = policy
+        self.DeclareVectorInputPort("observations", OBSERVATION_SIZE)
+        state = self.DeclareDiscreteState(ACTION_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareStateOutputPort("actions", state)
+
+    def _update(self, context, discrete_state) -> None:
+        observation = self.get_input_port().Eval(context)
+        discrete_state.get_mutable_vector().SetFromVector(self._policy.act(observation))

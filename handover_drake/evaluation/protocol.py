@@ -1,0 +1,166 @@
+"""The evaluation protocol: one trial, its record, and the tables and sweep of many.
+
+A trial (``run_trial``): the policy acts until the object is within the default tolerances
+(15 mm, 0.1 rad per axis) or the step limit, then keeps acting until the object is within
+the closing gate of the target (``tuning.CLOSING_GATE``), at most ``SETTLE_STEPS`` steps;
+then, unless the robot or the object has touched the human hand, the hand closes, the grasp
+weld releases and the object must stay in the hand for 1 s
+(``rl.envs.dynamic.DynamicHandover.close_and_hold``). Its status is
+``trials.outcome.classify``'s. In the kinematic fidelity there is no closing check.
+The threshold sweep: position ``POSITION_SWEEP`` x orientation ``ORIENTATION_SWEEP``
+on the pose at closing, with the hold check and no contact.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from handover_drake.control.twist_command import CONTROL_PERIOD
+from handover_drake.files import write_atomic_with, write_text_atomic
+from handover_drake.geometry import within_tolerances
+from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.rl.env_config import HandoverEnvConfig
+from handover_drake.rl.envs.registration import ENV_ID, MAX_EPISODE_STEPS
+from handover_drake.trials.outcome import Status, classify
+from handover_drake.tuning import CLOSING_GATE
+
+SETTLE_STEPS = 20  # at most 2 s after the tolerances are first reached
+POSITION_SWEEP = (0.003, 0.005, 0.007, 0.010, 0.015, 0.020, 0.030, 0.060)  # m
+ORIENTATION_SWEEP = (0.05, 0.1, 0.2)  # rad per axis
+
+
+def make_trial_env(config: HandoverEnvConfig, meshcat=None) -> gym.Env:
+    """The registered env of ``config`` ending at success, with the standard step limit."""
+    return gym.make(ENV_ID, config=config.replace(terminate_on_success=True), meshcat=meshcat,
+                    max_episode_steps=MAX_EPISODE_STEPS)
+
+
+def run_trial(env: gym.Env, policy, seed: int, closing_gate: float = CLOSING_GATE) -> dict:
+    """One trial of ``policy`` in ``env`` (``make_trial_env``) from ``seed``, the hand closing
+    at ``closing_gate`` (m; module docstring); returns its record."""
+    started = time.perf_counter()
+    handover = env.unwrapped
+    observation, info = env.reset(seed=seed)
+    max_contacts, steps, done = 0, 0, False
+    settle = 0
+    while True:
+        observation, _, terminated, truncated, info = env.step(policy.act(observation))
+        steps += 1
+        max_contacts = max(max_contacts, info["contact_count"])
+        if (truncated and not terminated) or info["contacts_so_far"] > 0:
+            break  # a touch of the human hand fails the trial whatever follows
+        done = done or terminated
+        if done:
+            settle += 1
+            if settle > SETTLE_STEPS or info["distance"] <= closing_gate:
+                break
+    record = {"topology": info["topology"], "seed": seed, "policy": policy.name, "steps": steps,
+              "distance": info["distance"], "orientation_error": [float(v) for v in info["orientation_error"]],
+              "max_contacts": int(max_contacts), "contacts_so_far": info["contacts_so_far"],
+              "held": None, "hold_drift": None}
+    within = within_tolerances(info["distance"], info["orientation_error"])
+    touched = info["contacts_so_far"] > 0
+    held = None
+    if within and not touched and not info["solver_failure"] and handover.fidelity == "dynamic":
+        try:
+            held, drift = handover.backend.close_and_hold()
+        except RuntimeError:
+            held, drift = False, float("nan")
+        record.update(held=bool(held), hold_drift=drift)
+    status = classify(within_tolerances=within, touched=touched, solver_failure=info["solver_failure"],
+                      ended=True, held=held)
+    record.update(status=str(status), sim_time=steps * CONTROL_PERIOD, wall_time=time.perf_counter() - started)
+    return record
+
+
+def sweep_success(record: dict, position: float, orientation: float) -> bool:
+    """Success of a trial at thresholds (position, orientation): no contact, the pose at
+    closing within them and (where the closing ran) the object held."""
+    if record["status"] in (Status.FAILURE_HUMAN_CONTACT, Status.FAILURE_SOLVER) or record["held"] is False:
+        return False
+    return within_tolerances(record["distance"], record["orientation_error"], position, orientation)
+
+
+def summarize(records: list[dict]) -> dict:
+    """Per policy and topology (and overall): success rate, contact rate, mean time, failures."""
+    summary: dict = {}
+    for policy in sorted({r["policy"] for r in records}):
+        mine = [r for r in records if r["policy"] == policy]
+        groups = {t: [r for r in mine if r["topology"] == t] for t in TOPOLOGIES}
+        groups = {k: v for k, v in groups.items() if v}
+        groups["overall"] = mine
+        summary[policy] = {name: {
+            "trials": len(group),
+            "success_rate": float(np.mean([r["status"] == Status.SUCCESS for r in group])),
+            "contact_rate": float(np.mean([r["contacts_so_far"] > 0 for r in group])),
+            "mean_time_s": float(np.mean([r["sim_time"] for r in group])),
+            "failures": dict(Counter(r["status"] for r in group if r["status"] != Status.SUCCESS)),
+        } for name, group in groups.items()}
+    return summary
+
+
+def sweep(records: list[dict]) -> dict:
+    return {policy: {f"{p * 1000:g}mm_{r:g}rad": float(np.mean(
+        [sweep_success(x, p, r) for x in records if x["policy"] == policy]))
+        for p in POSITION_SWEEP for r in ORIENTATION_SWEEP}
+        for policy in sorted({x["policy"] for x in records})}
+
+
+def format_tables(summary: dict) -> str:
+    policies = list(summary)
+    lines = []
+    for topology in [t for t in TOPOLOGIES if t in summary[policies[0]]] + ["overall"]:
+        lines.append(f"topology {topology}")
+        lines.append(f"  {'policy':<24} {'trials':>6} {'success':>8} {'contact':>8} {'time s':>7}  failures")
+        for policy in policies:
+            row = summary[policy][topology]
+            failures = ", ".join(f"{k}={v}" for k, v in sorted(row["failures"].items())) or "-"
+            lines.append(f"  {policy:<24} {row['trials']:>6} {row['success_rate']:>8.0%} "
+                         f"{row['contact_rate']:>8.0%} {row['mean_time_s']:>7.1f}  {failures}")
+    return "\n".join(lines)
+
+
+def plot_sweep(records: list[dict], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for policy in sorted({x["policy"] for x in records}):
+        for r, style in zip(ORIENTATION_SWEEP, ("-", "--", ":")):
+            rates = [np.mean([sweep_success(x, p, r) for x in records if x["policy"] == policy])
+                     for p in POSITION_SWEEP]
+            ax.plot(np.array(POSITION_SWEEP) * 1000, rates, style, marker="o", label=f"{policy}, {r:g} rad")
+    ax.set_xscale("log")
+    ax.set_xticks([1000 * p for p in POSITION_SWEEP], [f"{1000 * p:g}" for p in POSITION_SWEEP])
+    ax.minorticks_off()
+    ax.set_xlabel("position threshold [mm]")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    write_atomic_with(path, lambda tmp: fig.savefig(tmp, dpi=120))
+    plt.close(fig)
+    return path
+
+
+def record_trial(meshcat, policy, config: HandoverEnvConfig, seed: int, path: Path,
+                 closing_gate: float = CLOSING_GATE) -> dict:
+    """Runs one trial of ``config`` (one topology, dynamic) recorded in ``meshcat`` and writes
+    its static HTML to ``path``."""
+    meshcat.Delete()
+    meshcat.DeleteRecording()
+    env = make_trial_env(config, meshcat)
+    meshcat.StartRecording(set_visualizations_while_recording=False)
+    record = run_trial(env, policy, seed, closing_gate)
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    write_text_atomic(path, meshcat.StaticHtml())
+    return record

@@ -1,0 +1,292 @@
+"""Running an evaluation: its settings, its jobs in worker processes, resuming, results.
+
+``evaluate(EvaluationSettings(...))`` runs, for each topology, ``trials`` seeded trials
+(``trials.seeds.trial_seed``: the same receivers, postures and starts for every policy;
+by default from the test range) of the run's policy and, with ``baseline``, of the
+straight-line servo, with the protocol of ``evaluation.protocol``. Into ``out_dir``
+(default ``RUN_DIR/evaluation``): ``results.json`` (every trial and the summaries,
+atomically), ``success_vs_threshold.png`` (the threshold sweep), one Meshcat recording
+per topology ``recording_<topology>.html`` (the policy's first trial). While it runs,
+``results.partial.json`` keeps every finished job (``JOB_TRIALS`` trials of one topology
+and policy, atomically): an evaluation killed part-way and run again with ``resume`` loses
+at most the jobs under way. ``rerun`` (topologies) runs a finished evaluation's trials of
+those topologies again, keeping the others.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+from handover_drake.control.clearance_shield import ClearanceShield
+from handover_drake.control.servos import StraightLineServo
+from handover_drake.evaluation.protocol import (
+    format_tables,
+    make_trial_env,
+    plot_sweep,
+    record_trial,
+    run_trial,
+    summarize,
+    sweep,
+)
+from handover_drake.files import write_text_atomic
+from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.rl.config import read_run_config
+from handover_drake.rl.env_config import HandoverEnvConfig
+from handover_drake.rl.run_folder import MODEL_FILES, load_trained_policy
+from handover_drake.trials.seeds import TEST_SEED_START, seed_range, trial_seed
+from handover_drake.tuning import CLOSING_GATE
+
+JOB_TRIALS = 25  # trials per job: what a worker runs at once, and what a resumed evaluation may redo
+PARTIAL_FILE = "results.partial.json"  # the finished jobs of an evaluation under way
+# As the demo: the closing hand holds its objects more reliably with hydroelastic contact.
+DEFAULT_SCENARIO = "hydroelastic"
+SETTING_DEFAULTS = {"baseline": True}  # what results files written before a setting existed had
+FIDELITIES = ("dynamic", "kinematic")
+
+
+@dataclasses.dataclass
+class EvaluationSettings:
+    """What an evaluation runs: ``run_dir``'s ``model`` ("best", "final", "pretrained"),
+    ``trials`` per topology of ``topologies`` from seed base ``seed`` (default: the test
+    range), in ``fidelity`` ("dynamic": scenario ``scenario``, the hand closing at
+    ``closing_gate`` m; "kinematic": no closing check, no recordings), behind the clearance
+    shield with ``shield_margin`` (m; None: the run's own setting), with the straight-line
+    servo's trials beside (``baseline``); ``workers`` processes, ``recordings``,
+    ``out_dir``, ``progress``, ``resume``, ``rerun`` (module docstring)."""
+
+    run_dir: Path
+    model: str = "best"
+    trials: int = 100
+    topologies: tuple = TOPOLOGIES
+    seed: int = TEST_SEED_START
+    fidelity: str = "dynamic"
+    scenario: str = DEFAULT_SCENARIO
+    closing_gate: float = CLOSING_GATE
+    shield_margin: float | None = None
+    baseline: bool = True
+    workers: int = 1
+    recordings: bool = True
+    out_dir: Path | None = None
+    progress: bool = True
+    resume: bool = False
+    rerun: tuple = ()
+
+    def validated(self) -> "EvaluationSettings":
+        """``self`` with paths resolved and recordings off in the kinematic fidelity; ValueError
+        naming a bad setting."""
+        if self.trials < 1 or self.workers < 1:
+            raise ValueError(f"--trials and --workers must be >= 1, got {self.trials} and {self.workers}")
+        if self.model not in MODEL_FILES:
+            raise ValueError(f"unknown model {self.model!r}; expected one of {sorted(MODEL_FILES)}")
+        if self.fidelity not in FIDELITIES:
+            raise ValueError(f"unknown fidelity {self.fidelity!r}; expected one of {FIDELITIES}")
+        if self.closing_gate <= 0:
+            raise ValueError(f"--closing-gate must be > 0, got {self.closing_gate}")
+        if self.rerun and (self.resume or not set(self.rerun) <= set(self.topologies)):
+            raise ValueError(f"--rerun {' '.join(self.rerun)}: give topologies among --topologies, without --resume "
+                             "(an interrupted rerun goes on with --resume alone)")
+        if self.shield_margin is not None:
+            ClearanceShield(margin=self.shield_margin)  # a bad margin is an error now, not in every job
+        seed_range(self.seed, self.trials)
+        self.run_dir = Path(self.run_dir)
+        self.out_dir = Path(self.out_dir) if self.out_dir else self.run_dir / "evaluation"
+        self.topologies, self.rerun = tuple(self.topologies), tuple(self.rerun)
+        self.recordings = self.recordings and self.fidelity == "dynamic"
+        return self
+
+    def trial_env_config(self, run_env: HandoverEnvConfig) -> HandoverEnvConfig:
+        """The env of the trials: the run's own (its eq. 2, twist, target source...) without
+        its training options, in this evaluation's fidelity, scenario and shield."""
+        changes = dict(fidelity=self.fidelity, terminate_on_contact=False, near_start_fraction=0.0,
+                       receiver_clearance=None)
+        if self.fidelity == "dynamic":
+            changes["scenario_name"] = self.scenario
+        if self.shield_margin is not None:
+            changes["shield_margin"] = self.shield_margin
+        return run_env.replace(**changes)
+
+    def record(self, env: HandoverEnvConfig) -> dict:
+        """The settings as results.json keeps them (a resumed evaluation must match them)."""
+        return {"run_dir": str(self.run_dir), "model": self.model, "fidelity": self.fidelity,
+                "trials_per_topology": self.trials, "seed": self.seed,
+                "scenario": self.scenario if self.fidelity == "dynamic" else None,
+                "closing_gate": self.closing_gate, "topologies": list(self.topologies),
+                "recordings": self.recordings, "shield_margin": env.shield_margin, "baseline": self.baseline}
+
+
+class TrialJob(NamedTuple):
+    """One job of an evaluation (what a worker runs): trials ``indices`` of one topology and
+    one policy (``policy_index`` into the run's policy and the baseline)."""
+
+    run_dir: Path
+    model: str
+    policy_index: int
+    topology: str
+    indices: list[int]
+    seed: int
+    env: HandoverEnvConfig
+    closing_gate: float
+
+
+def _policies(run_dir: Path, model: str, baseline: bool = True) -> list:
+    return [load_trained_policy(run_dir, model)] + ([StraightLineServo()] if baseline else [])
+
+
+def _setting(settings: dict, key: str):
+    return settings.get(key, SETTING_DEFAULTS.get(key))
+
+
+def run_job(job: TrialJob) -> list[dict]:
+    """The trials of ``job``, each from its seed."""
+    policy = _policies(job.run_dir, job.model)[job.policy_index]
+    env = make_trial_env(job.env.replace(topologies=[job.topology]))
+    return [run_trial(env, policy, trial_seed(job.seed, job.topology, i), job.closing_gate) for i in job.indices]
+
+
+def evaluate(settings: EvaluationSettings) -> dict:
+    """Runs the evaluation of ``settings`` (module docstring); returns the results dict."""
+    import multiprocessing
+
+    from tqdm import tqdm
+
+    s = settings.validated()
+    config = read_run_config(s.run_dir)
+    policies = _policies(s.run_dir, s.model, s.baseline)
+    env = s.trial_env_config(config.env)
+    s.out_dir.mkdir(parents=True, exist_ok=True)
+    recorded_settings = s.record(env)
+    partial = s.out_dir / PARTIAL_FILE
+    keys, recorded, jobs = _plan_jobs(s.topologies, len(policies), s.trials, s.recordings,
+                                      (s.run_dir, s.model), (s.seed, env, s.closing_gate))
+    done = _finished_jobs(partial, recorded_settings) if s.resume else {}
+    if s.rerun:
+        kept = _jobs_of_results(s.out_dir / "results.json", recorded_settings, keys, jobs,
+                                [p.name for p in policies])
+        done = {key: records for key, records in kept.items() if records[0]["topology"] not in s.rerun}
+
+    def finished(key: str, records: list[dict]) -> None:
+        done[key] = records
+        write_text_atomic(partial, json.dumps({"settings": recorded_settings, "jobs": done}))
+        bar.update(len(records))
+
+    try:
+        with tqdm(total=len(s.topologies) * s.trials * len(policies), disable=not s.progress, desc="trials",
+                  initial=sum(len(records) for records in done.values())) as bar:
+            if done:
+                bar.write(f"resuming: {bar.n} trials kept from {s.out_dir / 'results.json' if s.rerun else partial}")
+            to_record = {key: topology for key, topology in recorded.items() if key not in done}
+            if to_record:
+                from pydrake.geometry import Meshcat
+
+                meshcat = Meshcat()
+                for key, topology in to_record.items():
+                    finished(key, [record_trial(meshcat, policies[0], env.replace(topologies=[topology]),
+                                                trial_seed(s.seed, topology, 0),
+                                                s.out_dir / f"recording_{topology}.html", s.closing_gate)])
+            # the policy's jobs before the baseline's: an interrupted evaluation has the policy's figures first
+            pending = sorted(((key, job) for key, job in jobs.items() if key not in done),
+                             key=lambda keyed: keyed[1].policy_index)
+            if s.workers == 1:
+                for key, job in pending:
+                    finished(key, run_job(job))
+            elif pending:
+                # spawn, not fork: this process already runs Meshcat's and torch's threads. Leaving
+                # the block (an error, Ctrl-C, SIGTERM) terminates the workers.
+                with multiprocessing.get_context("spawn").Pool(min(s.workers, len(pending))) as pool:
+                    for key, records in pool.imap_unordered(_run_keyed_job, pending):
+                        finished(key, records)
+    except (KeyboardInterrupt, SystemExit):
+        kept = sum(len(records) for records in done.values())
+        print(f"interrupted: {kept} finished trials kept in {partial}; run again with --resume to go on",
+              file=sys.stderr)
+        raise
+    records = [r for key in keys for r in done[key]]
+    summary = summarize(records)
+    results = {**{k: v for k, v in recorded_settings.items() if k != "recordings"},
+               "seed_range": seed_range(s.seed, s.trials), "summary": summary,
+               "sweep": sweep(records), "trials": records}
+    write_text_atomic(s.out_dir / "results.json", json.dumps(results, indent=1))
+    partial.unlink(missing_ok=True)
+    plot_sweep(records, s.out_dir / "success_vs_threshold.png")
+    print(format_tables(summary))
+    print(f"results -> {s.out_dir / 'results.json'}")
+    return results
+
+
+def _plan_jobs(topologies, num_policies: int, trials: int, recordings: bool, policy_args: tuple,
+               trial_args: tuple) -> tuple[list[str], dict, dict]:
+    """The evaluation's jobs: every key in the order of the results; key -> topology of the
+    policy's recorded first trials (with ``recordings``); key -> the arguments of
+    ``run_job`` (a TrialJob: ``policy_args``, the policy's index, the topology, at most
+    ``JOB_TRIALS`` trial indices, ``trial_args``) of the other trials."""
+    keys, recorded, jobs = [], {}, {}
+    for topology in topologies:
+        for index in range(num_policies):
+            first = 1 if recordings and index == 0 else 0
+            if first:
+                keys.append(f"recording/{topology}")
+                recorded[keys[-1]] = topology
+            for start in range(first, trials, JOB_TRIALS):
+                keys.append(f"{index}/{topology}/{start}")
+                indices = list(range(start, min(start + JOB_TRIALS, trials)))
+                jobs[keys[-1]] = TrialJob(*policy_args, index, topology, indices, *trial_args)
+    return keys, recorded, jobs
+
+
+def _jobs_of_results(path: Path, settings: dict, keys: list[str], jobs: dict, policy_names: list[str]) -> dict:
+    """The jobs (key -> records, as ``_plan_jobs`` keys them) of the finished evaluation
+    ``path`` (a results.json); FileNotFoundError / ValueError naming a missing file, one made
+    with other settings or one whose trials are not those the settings plan."""
+    if not path.is_file():
+        raise FileNotFoundError(f"no finished evaluation to rerun: {path} not found")
+    try:
+        results = json.loads(path.read_text())
+        trials = results["trials"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"corrupt results {path}: {error}") from None
+    differing = sorted(k for k in settings if k != "recordings" and settings[k] != _setting(results, k))
+    if differing:
+        raise ValueError(f"results {path} were made with other settings ({', '.join(differing)}); "
+                         "rerun with the same arguments")
+    done, start = {}, 0
+    for key in keys:
+        job = jobs.get(key)
+        planned = ([(0, key.split("/")[1], 0)] if job is None
+                   else [(job.policy_index, job.topology, i) for i in job.indices])
+        records = trials[start:start + len(planned)]
+        start += len(planned)
+        if [(r.get("policy"), r.get("topology"), r.get("seed")) for r in records] != [
+                (policy_names[index], topology, trial_seed(settings["seed"], topology, i))
+                for index, topology, i in planned]:
+            raise ValueError(f"results {path} do not hold the trials of these settings (at {key})")
+        done[key] = records
+    if start != len(trials):
+        raise ValueError(f"results {path} hold {len(trials)} trials, these settings plan {start}")
+    return done
+
+
+def _run_keyed_job(keyed_job: tuple) -> tuple[str, list[dict]]:
+    key, job = keyed_job
+    return key, run_job(job)
+
+
+def _finished_jobs(partial: Path, settings: dict) -> dict:
+    """The finished jobs kept in ``partial`` by an evaluation with ``settings``; {} when
+    there is no such file; ValueError for a corrupt file or one made with other settings."""
+    if not partial.is_file():
+        return {}
+    try:
+        kept = json.loads(partial.read_text())
+        kept_settings, jobs = kept["settings"], kept["jobs"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"corrupt partial results {partial}: {error}; rerun without --resume") from None
+    differing = sorted(k for k in settings.keys() | kept_settings.keys()
+                       if _setting(settings, k) != _setting(kept_settings, k))
+    if differing:
+        raise ValueError(f"partial results {partial} were made with other settings ({', '.join(differing)}); "
+                         "rerun with the same arguments, or without --resume to start over")
+    return jobs

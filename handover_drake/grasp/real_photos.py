@@ -1,0 +1,123 @@
+"""Labelled real photos of grasping hands (``../shared/real_grasps``) and MediaPipe's keypoints on them.
+
+``load_labels`` reads ``labels.json`` (``image``, ``source``, ``label`` among the six
+topologies and ``none``, ``alt``, ``confidence``, ``note``); ``detect_keypoints`` gives
+MediaPipe's hand on each photo through the recogniser's own path
+(``grasp.recognition.recognize_image``, 60° field of view), cached in an .npz and
+detected again only when the image list changes, so MediaPipe (the ``[vision]`` extra)
+is needed only then. The photos stay outside the repository (their licences); nothing
+in the package needs them to install, run or be tested.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from handover_drake.files import write_atomic_with
+from handover_drake.hand.topologies import TOPOLOGIES
+
+LABELS = (*TOPOLOGIES, "none")
+SURE = ("medium", "high")
+VISION_HINT = ('pip install -e ".[vision]" in a venv of its own, as the README says: python3 -m venv .venv-vision '
+               '&& .venv-vision/bin/pip install torch==2.13.0 && .venv-vision/bin/pip install -e ".[vision]"; '
+               'then run this with .venv-vision/bin/python')
+
+
+class SetupError(RuntimeError):
+    """The shared photos, their labels or MediaPipe are missing; the message says what to do."""
+
+
+@dataclass(frozen=True)
+class GraspPhoto:
+    """One labelled photo: ``image`` as in labels.json (the key everywhere), its file, and the labels."""
+
+    image: str
+    path: Path
+    source: str
+    label: str
+    alt: str | None
+    confidence: str
+    note: str
+
+
+@dataclass(frozen=True)
+class Hand:
+    """MediaPipe's result on one photo: camera-frame keypoints (21, 3) or None, handedness, the attempt."""
+
+    keypoints_C: np.ndarray | None
+    handedness: str | None = None
+    attempt: str | None = None
+
+    @property
+    def found(self) -> bool:
+        return self.keypoints_C is not None
+
+    def right_hand(self) -> np.ndarray:
+        """The keypoints as the classifier's right hand (left hands mirrored)."""
+        from handover_drake.perception.lifting import mirror_to_right_hand
+
+        return mirror_to_right_hand(self.keypoints_C, self.handedness)
+
+
+def load_labels(shared: Path) -> list[GraspPhoto]:
+    """The records of ``shared/real_grasps/labels.json`` (``shared`` may also be the real_grasps folder itself);
+    SetupError when the folder, labels or photos are missing."""
+    folder = Path(shared) if (Path(shared) / "labels.json").is_file() else Path(shared) / "real_grasps"
+    labels_file = folder / "labels.json"
+    if not labels_file.is_file():
+        raise SetupError(f"no labelled real photos: {labels_file} is missing (the shared folder is not in this "
+                         f"checkout; give the folder that holds real_grasps/)")
+    records = [GraspPhoto(r["image"], (folder / r["image"]).resolve(), r["source"], r["label"], r["alt"],
+                          r["confidence"], r["note"]) for r in json.loads(labels_file.read_text())]
+    unknown = sorted({r.label for r in records} - set(LABELS))
+    missing = [r.image for r in records if not r.path.is_file()]
+    if unknown or missing or not records:
+        raise SetupError(f"{labels_file}: {len(records)} records, unknown labels {unknown}, "
+                         f"missing photos {missing[:5]}{' ...' if len(missing) > 5 else ''}")
+    return records
+
+
+def detect_keypoints(records: list[GraspPhoto], cache: Path | None) -> dict[str, Hand]:
+    """MediaPipe's hand on every photo, by ``image``; read from ``cache`` when it holds exactly these images,
+    otherwise detected (SetupError without MediaPipe) and written to ``cache``."""
+    images = sorted(r.image for r in records)
+    if cache is not None and Path(cache).is_file():
+        with np.load(cache) as data:
+            if sorted(map(str, data["images"])) == images:
+                return {str(image): Hand(None if np.isnan(kp).any() else kp, str(side) or None, str(attempt) or None)
+                        for image, kp, side, attempt in zip(data["images"], data["keypoints"],
+                                                            data["handedness"], data["attempt"])}
+    hands = _run_mediapipe(records)
+    if cache is not None:
+        write_atomic_with(cache, lambda tmp: np.savez_compressed(
+            tmp, images=np.array(list(hands)),
+            keypoints=np.array([h.keypoints_C if h.found else np.full((21, 3), np.nan) for h in hands.values()]),
+            handedness=np.array([h.handedness or "" for h in hands.values()]),
+            attempt=np.array([h.attempt or "" for h in hands.values()])))
+    return hands
+
+
+def _run_mediapipe(records: list[GraspPhoto]) -> dict[str, Hand]:
+    try:
+        from handover_drake.grasp.recognition import recognize_image
+        from handover_drake.perception.backends import make_backend
+
+        detector = make_backend("mediapipe")
+    except ImportError as exc:
+        raise SetupError(f"the keypoints cache does not hold these photos and MediaPipe is not installed in "
+                         f"{sys.executable} ({exc})\n  {VISION_HINT}") from None
+    from tqdm import tqdm
+
+    hands = {}
+    with detector:
+        for record in tqdm(records, desc="mediapipe", unit="photo"):
+            report, _ = recognize_image(record.path, detector, grasp=None)
+            result = report.result
+            hands[record.image] = (Hand(np.array(result["keypoints_camera"]), result["handedness"], report.attempt)
+                                   if result["found"] else Hand(None))
+    return hands

@@ -1,0 +1,1 @@
+"""Training the grasp classifier: synthetic grasps, datasets and the paper's MLP protocol."""

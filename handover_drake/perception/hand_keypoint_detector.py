@@ -1,0 +1,70 @@
+"""HandKeypointDetector: a hand keypoint backend run on the camera's images at the camera rate."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
+
+from handover_drake.hand.keypoints import NUM_KEYPOINTS
+from handover_drake.perception.detector import (
+    CameraIntrinsics,
+    DetectionStatus,
+    HandKeypointDetectorBackend,
+)
+
+STATUS_CODES: tuple[DetectionStatus, ...] = tuple(DetectionStatus)  # status output value = index here
+
+
+class HandKeypointDetector(LeafSystem):
+    """Inputs ``color_image`` (ImageRgba8U), ``depth_image`` (ImageDepth32F, metres) and
+    ``X_WB`` (RigidTransform: the camera body pose, e.g. an RgbdSensor's body pose port);
+    outputs ``p_WK`` (63: the 21 keypoints, world frame, row-major (21, 3)) and ``status``
+    (1: the index of the detection's ``DetectionStatus`` in ``STATUS_CODES``).
+
+    Every ``period_s`` (and at initialization) a discrete update runs ``backend.detect``
+    on the images with ``intrinsics`` and stores the result in the state; the outputs
+    read the state only. ``X_BC`` is the camera frame in the body (CameraConfig's render
+    camera ``core().sensor_pose_in_camera_body()``). When ``X_WHand`` is given and the
+    backend has an ``X_CH`` attribute (the rendered detector), it is updated from the
+    camera pose before each detection. ``p_WK`` holds the last found keypoints (NaN
+    before the first) while ``status`` gives the latest frame's outcome.
+    """
+
+    def __init__(self, backend: HandKeypointDetectorBackend, intrinsics: CameraIntrinsics, period_s: float,
+                 X_BC: RigidTransform = RigidTransform(), X_WHand: RigidTransform | None = None):
+        super().__init__()
+        if period_s <= 0:
+            raise ValueError(f"period_s must be positive, got {period_s}")
+        self._backend = backend
+        self._intrinsics = intrinsics
+        self._X_BC = X_BC
+        self._X_WHand = X_WHand
+        self._color = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
+        self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
+        self._X_WB = self.DeclareAbstractInputPort("X_WB", AbstractValue.Make(RigidTransform()))
+        initial = np.concatenate([np.full(3 * NUM_KEYPOINTS, np.nan), [STATUS_CODES.index(DetectionStatus.NO_HAND)]])
+        self._state = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self.DeclareVectorOutputPort("p_WK", BasicVector(3 * NUM_KEYPOINTS),
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._state).value()[:-1]),
+                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("status", BasicVector(1),
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._state).value()[-1:]),
+                                     prerequisites_of_calc={self.xd_ticket()})
+
+    def _update(self, context, discrete_state) -> EventStatus:
+        X_WC = self._X_WB.Eval(context).multiply(self._X_BC)
+        if self._X_WHand is not None and hasattr(self._backend, "X_CH"):
+            self._backend.X_CH = X_WC.inverse().multiply(self._X_WHand)
+        rgba = self._color.Eval(context).data
+        depth = self._depth.Eval(context).data
+        detection = self._backend.detect(rgba[:, :, :3], depth.reshape(depth.shape[:2]), self._intrinsics)
+        previous = context.get_discrete_state(self._state).value()
+        p_WK = X_WC.multiply(detection.keypoints_C.T).T.reshape(-1) if detection.found else previous[:-1]
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            np.concatenate([p_WK, [STATUS_CODES.index(detection.status)]]))
+        return EventStatus.Succeeded()

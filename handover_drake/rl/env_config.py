@@ -1,0 +1,91 @@
+"""``HandoverEnvConfig``: the typed configuration of ``HandoverDrake-v0``.
+
+A dataclass read through Drake's ``yaml_load_typed`` (as the station's ``Scenario``), so
+that a YAML mapping with an unknown key or a value of the wrong type is an error naming
+it; ``HandoverEnv(**fields)`` and ``gym.make("HandoverDrake-v0", **fields)`` take the
+same fields as keywords. The episode's step limit is gymnasium's ``TimeLimit``
+(``max_episode_steps`` of ``gym.make``, 100 by default), not a field here.
+"""
+
+
+import dataclasses
+import typing
+
+from handover_drake.control.handover_reward import (
+    DEFAULT_ALPHA,
+    DEFAULT_ANGLE_SCALE,
+    DEFAULT_DISTANCE_SCALE,
+)
+from handover_drake.control.twist_command import TwistScales
+from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.rl.envs.episodes import DEFAULT_START_NOISE
+from handover_drake.rl.envs.kinematic import DEFAULT_RESPONSE
+from handover_drake.station.receiver_target import TARGET_SOURCES
+
+FIDELITIES = ("kinematic", "dynamic")
+
+
+@dataclasses.dataclass
+class HandoverEnvConfig:
+    """The env's fields (lengths in m, angles in rad).
+
+    ``fidelity``: "kinematic" (differential IK and contact queries, for training) or
+    "dynamic" (the station's contact dynamics, for evaluation). ``topologies``: the codes
+    episodes draw from. ``alpha``, ``distance_scale``, ``angle_scale``: eq. 2
+    (``control.handover_reward``). ``terminate_on_success`` / ``terminate_on_contact``: end
+    the episode ``terminated`` at the target / at the first touch of the hand.
+    ``target_source``: "keypoints" (eq. 1 with the episode's true topology) or "station"
+    (the station's own classifier chain). ``start_noise``: half-width of the noise on each
+    Sawyer start joint. ``near_start_fraction``: the share of episodes starting in front of
+    the hand (a training curriculum, kinematic only). ``arm_response``: the share of the
+    way to its command the kinematic arm covers per step. ``receiver_clearance``: redraw
+    receivers whose target leaves the object no more room than this (None: keep all).
+    ``translation_scale``, ``rotation_scale``, ``slowdown_radius``: the twist
+    (``control.twist_command``). ``shield_margin``: the clearance shield's margin (None:
+    off; ``control.clearance_shield``). ``scenario_name`` / ``scenario_text``: the station's
+    named scenario and inline YAML over it.
+    """
+
+    fidelity: str = "kinematic"
+    topologies: typing.List[str] = dataclasses.field(default_factory=lambda: list(TOPOLOGIES))
+    alpha: float = DEFAULT_ALPHA
+    distance_scale: float = DEFAULT_DISTANCE_SCALE
+    angle_scale: float = DEFAULT_ANGLE_SCALE
+    terminate_on_success: bool = False
+    terminate_on_contact: bool = False
+    target_source: str = "keypoints"
+    start_noise: float = DEFAULT_START_NOISE
+    near_start_fraction: float = 0.0
+    arm_response: float = DEFAULT_RESPONSE
+    receiver_clearance: typing.Optional[float] = None
+    translation_scale: float = TwistScales.translation
+    rotation_scale: float = TwistScales.rotation
+    slowdown_radius: float = TwistScales.slowdown_radius
+    shield_margin: typing.Optional[float] = None
+    scenario_name: typing.Optional[str] = None
+    scenario_text: str = "{}"
+
+    def validated(self) -> "HandoverEnvConfig":
+        """``self``, or ValueError naming the first bad field."""
+        if self.fidelity not in FIDELITIES:
+            raise ValueError(f"unknown fidelity {self.fidelity!r}; expected one of {FIDELITIES}")
+        self.topologies = [self.topologies] if isinstance(self.topologies, str) else list(self.topologies)
+        unknown = [t for t in self.topologies if t not in TOPOLOGIES]
+        if not self.topologies or unknown:
+            raise ValueError(f"unknown topologies {unknown or self.topologies!r}; expected codes of {TOPOLOGIES}")
+        if self.target_source not in TARGET_SOURCES:
+            raise ValueError(f"unknown target source {self.target_source!r}; expected one of {TARGET_SOURCES}")
+        if self.start_noise < 0 or not 0.0 <= self.near_start_fraction <= 1.0:
+            raise ValueError("start_noise must be >= 0 and near_start_fraction in [0, 1]")
+        if self.near_start_fraction and self.fidelity != "kinematic":
+            raise ValueError("near_start_fraction (a training curriculum) needs the kinematic fidelity")
+        if not 0.0 < self.arm_response <= 1.0:
+            raise ValueError(f"arm_response must be in (0, 1], got {self.arm_response}")
+        return self
+
+    def replace(self, **changes) -> "HandoverEnvConfig":
+        """A copy with ``changes`` (field names; TypeError naming an unknown one)."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)

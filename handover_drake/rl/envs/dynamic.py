@@ -1,0 +1,120 @@
+"""The dynamic fidelity: the full station (MultibodyPlant contact dynamics) in a Simulator.
+
+Diagram "handover_env": the station, a TwistCommand (actions -> ``sawyer.X_WO_desired``),
+HandoverObservation, HumanHandContacts and HandoverReward. Exported: inputs ``actions``
+(6) and ``target.X_WT`` (abstract: the episode's estimated target, fixed at reset);
+outputs ``observations`` (7), ``reward`` (1), ``contact_count`` (1). One control step
+advances the simulator by ``CONTROL_PERIOD``. ``close_and_hold`` is the paper's
+physical success check: close the receiver's hand, release the grasp weld, hold.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import PassThrough
+
+from handover_drake.control.clearance_shield import ClearanceShield
+from handover_drake.control.handover_reward import (
+    RewardWeights,
+)
+from handover_drake.control.loops import add_handover_loop
+from handover_drake.control.twist_command import (
+    CONTROL_PERIOD,
+    TwistScales,
+)
+from handover_drake.hand.schunk import set_schunk_posture
+from handover_drake.rl.envs.episodes import EpisodeSpec
+from handover_drake.station.builder import HandoverStation
+from handover_drake.station.contacts import object_clearance
+from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
+from handover_drake.station.receiver_target import receiver_target
+from handover_drake.trials.scripted_handover import TrialTiming, close_and_hold
+
+
+class DynamicHandover:
+    """One station simulated with contact dynamics; the same interface as
+    KinematicHandover (``reset``, ``step``, ``X_WO``, ``X_WT``, ``contact_count``,
+    ``object_clearance``)
+    plus ``close_and_hold`` and ``simulator``."""
+
+    def __init__(self, station: HandoverStation, scales: TwistScales, weights: RewardWeights = RewardWeights(),
+                 shield: ClearanceShield | None = None):
+        self.station = station
+        builder = DiagramBuilder()
+        builder.AddNamedSystem("station", station)
+        target = builder.AddNamedSystem("target", PassThrough(AbstractValue.Make(RigidTransform())))
+        self._twist, observation, contacts, reward = add_handover_loop(
+            builder, station, target.get_output_port(), scales, weights, shield)
+        if station.HasInputPort("target.X_WT"):
+            builder.Connect(target.get_output_port(), station.GetInputPort("target.X_WT"))
+        builder.ExportInput(target.get_input_port(), "target.X_WT")
+        builder.ExportInput(self._twist.GetInputPort("actions"), "actions")
+        builder.ExportOutput(observation.get_output_port(), "observations")
+        builder.ExportOutput(reward.get_output_port(), "reward")
+        builder.ExportOutput(contacts.get_output_port(), "contact_count")
+        self.diagram = builder.Build()
+        self.diagram.set_name("handover_env")
+        self.simulator = Simulator(self.diagram)
+        self._context = self.simulator.get_mutable_context()
+        self._station_context = station.GetMyMutableContextFromRoot(self._context)
+        self._plant = station.plant()
+        self._plant_context = self._plant.GetMyMutableContextFromRoot(self._context)
+        self._diff_ik = station.GetSubsystemByName("sawyer_diff_ik")
+        sawyer = station.handles.sawyer
+        self._lower = self._plant.GetPositionsFromArray(sawyer, self._plant.GetPositionLowerLimits())
+        self._upper = self._plant.GetPositionsFromArray(sawyer, self._plant.GetPositionUpperLimits())
+        self.X_WT = RigidTransform()
+        self.closed_posture = None
+
+    @property
+    def X_WO(self) -> RigidTransform:
+        return self._plant.EvalBodyPoseInWorld(self._plant_context, self.station.handles.object_body)
+
+    def reset(self, spec: EpisodeSpec, target_source: str) -> None:
+        handles, plant, context = self.station.handles, self._plant, self._plant_context
+        self.diagram.SetDefaultContext(self._context)
+        self._context.SetTime(0.0)
+        set_schunk_posture(plant, context, handles.schunk, spec.waiting_posture)
+        q = np.clip(spec.sawyer_start, self._lower, self._upper)
+        plant.SetPositions(context, handles.sawyer, q)
+        X_WO = plant.CalcRelativeTransform(context, plant.world_frame(),
+                                           plant.GetFrameByName("right_hand", handles.sawyer)) @ self.station.X_HO
+        plant.SetFreeBodyPose(context, handles.object_body, X_WO)
+        self._diff_ik.SetPositions(self._diff_ik.GetMyMutableContextFromRoot(self._context), q)
+        self._twist.set_desired(self._twist.GetMyMutableContextFromRoot(self._context), X_WO)
+        self.station.set_object_held(self._station_context, True)
+        self.station.GetInputPort("ar10.position").FixValue(self._station_context, np.asarray(AR10_PRESENT_POSTURE))
+        self.station.GetInputPort("schunk.position").FixValue(self._station_context, spec.waiting_posture)
+        self.closed_posture = spec.closed_posture
+        self.X_WT = receiver_target(self.station, self._station_context, spec.topology, target_source)
+        self.diagram.GetInputPort("target.X_WT").FixValue(self._context, self.X_WT)
+        self.diagram.GetInputPort("actions").FixValue(self._context, np.zeros(6))
+        self.simulator.Initialize()
+
+    def step(self, action) -> None:
+        self.diagram.GetInputPort("actions").FixValue(self._context, np.asarray(action, dtype=float))
+        self.simulator.AdvanceTo(self._context.get_time() + CONTROL_PERIOD)
+
+    def object_clearance(self, X_WO: RigidTransform) -> float:
+        """``contacts.object_clearance`` of the object at ``X_WO`` (m)."""
+        return object_clearance(self.station, self._station_context, X_WO)
+
+    def contact_count(self) -> int:
+        return int(round(self.diagram.GetOutputPort("contact_count").Eval(self._context)[0]))
+
+    def reward(self) -> float:
+        return float(self.diagram.GetOutputPort("reward").Eval(self._context)[0])
+
+    def close_and_hold(self, timing: TrialTiming = TrialTiming()) -> tuple[bool, float]:
+        """Closes the receiver's hand (``timing.close`` s, the arm holding still), releases
+        the grasp weld and simulates ``timing.hold`` s; returns (held, drift in metres of
+        the object in the hand frame; ``handover_trial.close_and_hold``). The clearance
+        shield, if any, is off from here to the next reset: the receiver's hand closing on
+        the object is the handover."""
+        self.diagram.GetInputPort("actions").FixValue(self._context, np.zeros(6))
+        self._twist.set_shield_active(self._twist.GetMyMutableContextFromRoot(self._context), False)
+        return close_and_hold(self.simulator, self.station, self._station_context, self.closed_posture, timing)

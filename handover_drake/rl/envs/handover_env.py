@@ -1,0 +1,189 @@
+"""``HandoverEnv``: the Gymnasium env of the handover (id ``HandoverDrake-v0``).
+
+A thin ``gymnasium.Env`` of our own around the station rather than
+``pydrake.gym.DrakeGymEnv``, because (1) each topology hands over a different object,
+so each needs its own plant and Diagram (DrakeGymEnv holds one simulator), and the
+env keeps one station per topology, built on first use (~0.4 s) and re-posed per
+reset through the context; (2) the kinematic fidelity runs no Simulator at all;
+(3) DrakeGymEnv 1.51 ignores ``info_handler`` and reports time limits as
+``terminated``, while we need ``info`` filled and timeouts ``truncated``.
+
+Spaces: action Box(-1, 1, (6,)) (``control.twist_command``: 1 cm and 0.05 rad per
+0.1 s step, in the target frame T, the translation slowing within 3 cm of the target);
+observation Box(7) (``control.handover_observation``: p_TO, rotation vector of R_TO in
+T, |p_TO|). Reward: paper eq. 2 (``control.handover_reward``). Configuration:
+``rl.env_config.HandoverEnvConfig``.
+
+Fidelities: ``"kinematic"`` (``rl.envs.kinematic``: differential IK and SceneGraph
+contact queries, for training) and ``"dynamic"`` (``rl.envs.dynamic``: the station's
+MultibodyPlant with contact dynamics, for evaluation).
+
+Reset draws from the env's seed a topology, a posture variant of the receiver (a
+person's habit plus noise), its object (the station of the topology) and the Sawyer's
+start joints; the target is estimated from the receiver's keypoints
+(``station.receiver_target``). A start touching the human hand is redrawn, and with
+``receiver_clearance`` so is a receiver whose target leaves the object no room (a
+training option: the evaluation keeps every draw).
+
+``info``: ``distance`` (m), ``orientation_error`` (h, l, k rad), ``contact_count``
+(now), ``contacts_so_far``, ``topology``, ``reached`` (ever within the tolerances),
+``solver_failure``, ``status`` (``trials.outcome.classify`` of the state now;
+FAILURE_TIMEOUT where ``TimeoutStatus``, after ``gym.make``'s ``TimeLimit``, sees an
+unfinished episode truncated) and ``is_success`` (SB3's success-rate key). A failed simulation truncates the episode, never a crash.
+
+Episodes end ``terminated`` at SUCCESS only with ``terminate_on_success`` (the
+evaluation): eq. 2 is positive everywhere, and ending a training episode at the target
+would cut off the reward that staying there earns. With ``terminate_on_contact`` an
+episode ends ``terminated`` at the first touch of the hand, as an evaluation trial
+does. The step limit is gymnasium's ``TimeLimit`` (``gym.make``; its ``truncated``).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from handover_drake.control.clearance_shield import ClearanceShield
+from handover_drake.control.handover_observation import (
+    OBSERVATION_HIGH,
+    OBSERVATION_LOW,
+    observation_of_relative_pose,
+)
+from handover_drake.control.handover_reward import (
+    RewardWeights,
+    handover_reward,
+)
+from handover_drake.control.twist_command import ACTION_SIZE, TwistScales
+from handover_drake.geometry import relative_pose, vector_length, within_tolerances
+from handover_drake.rl.env_config import HandoverEnvConfig
+from handover_drake.rl.envs.dynamic import DynamicHandover
+from handover_drake.rl.envs.episodes import sample_episode
+from handover_drake.rl.envs.kinematic import KinematicHandover
+from handover_drake.station.builder import MakeHandoverStation
+from handover_drake.station.scenario import LoadScenario
+from handover_drake.trials.outcome import Status, classify
+
+START_ATTEMPTS = 20
+
+
+class HandoverEnv(gym.Env):
+    """See the module docstring. Keywords: the fields of ``rl.env_config.HandoverEnvConfig``
+    (or ``config``, one such object, which they override), and ``meshcat`` (dynamic only)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: HandoverEnvConfig | None = None, meshcat=None, **fields):
+        super().__init__()
+        try:
+            config = (config or HandoverEnvConfig()).replace(**fields)
+        except TypeError as error:
+            raise TypeError(f"HandoverEnv: {error}") from None
+        self.config = config.validated()
+        self.fidelity = config.fidelity
+        self.topologies = tuple(config.topologies)
+        self.reward_weights = RewardWeights(float(config.alpha), float(config.distance_scale),
+                                            float(config.angle_scale))
+        self.scales = TwistScales(config.translation_scale, config.rotation_scale,
+                                  slowdown_radius=config.slowdown_radius)
+        self.shield = None if config.shield_margin is None else ClearanceShield(margin=float(config.shield_margin))
+        self._scenario = LoadScenario(scenario_name=config.scenario_name, scenario_text=config.scenario_text)
+        self._meshcat = meshcat
+        self._backends: dict = {}
+        self.backend = None
+        self.episode = None
+        self.action_space = spaces.Box(-1.0, 1.0, (ACTION_SIZE,), dtype=np.float32)
+        self.observation_space = spaces.Box(OBSERVATION_LOW, OBSERVATION_HIGH, dtype=np.float32)
+
+    def backend_for(self, topology: str):
+        """The (cached) station backend of ``topology``."""
+        if topology not in self._backends:
+            scenario = self._scenario.replace(topology=topology,
+                                              target_from_keypoints=self.config.target_source == "station")
+            if self.fidelity == "kinematic":
+                self._backends[topology] = KinematicHandover(MakeHandoverStation(scenario), self.scales,
+                                                             self.config.arm_response, self.shield)
+            else:
+                # One context serves every episode, and a plant's sampled output ports keep
+                # the last step's contact results through SetDefaultContext and Initialize:
+                # the next episode would start "touching". Unsampled ports report the
+                # contacts of the current state.
+                plant_config = copy.copy(scenario.plant_config)
+                plant_config.use_sampled_output_ports = False
+                scenario = scenario.replace(plant_config=plant_config)
+                self._backends[topology] = DynamicHandover(MakeHandoverStation(scenario, self._meshcat),
+                                                           self.scales, self.reward_weights, self.shield)
+        return self._backends[topology]
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        for _ in range(START_ATTEMPTS):
+            self.episode = sample_episode(self.np_random, self.topologies, self.config.start_noise,
+                                          self.config.near_start_fraction)
+            self.backend = self.backend_for(self.episode.topology)
+            self.backend.reset(self.episode, self.config.target_source)
+            if self.backend.contact_count() == 0 and self._receiver_has_room():
+                break
+        self._contacts_so_far = 0
+        self._reached = False
+        observation, info, _ = self._evaluate(solver_failure=False)
+        return observation, info
+
+    def _receiver_has_room(self) -> bool:
+        clearance = self.config.receiver_clearance
+        return clearance is None or self.backend.object_clearance(self.backend.X_WT) > clearance
+
+    def step(self, action):
+        if self.backend is None:
+            raise RuntimeError("HandoverEnv.step called before reset")
+        solver_failure = False
+        try:
+            self.backend.step(action)
+        except RuntimeError:
+            solver_failure = True
+        observation, info, reward = self._evaluate(solver_failure)
+        status = info["status"]
+        terminated = ((status == Status.SUCCESS and self.config.terminate_on_success)
+                      or (status == Status.FAILURE_HUMAN_CONTACT and self.config.terminate_on_contact))
+        return observation, reward, terminated, solver_failure, info
+
+    def _evaluate(self, solver_failure: bool):
+        # pose_error's distance and orientation error, and the observation, from one relative pose.
+        p_TO, orientation_error = relative_pose(self.backend.X_WO, self.backend.X_WT)
+        distance = vector_length(p_TO)
+        contact_count = 0 if solver_failure else self.backend.contact_count()
+        self._contacts_so_far += contact_count
+        reached = within_tolerances(distance, orientation_error)
+        self._reached |= reached
+        status = classify(within_tolerances=reached, touched=self._contacts_so_far > 0, solver_failure=solver_failure)
+        info = {
+            "distance": float(distance),
+            "orientation_error": np.asarray(orientation_error, dtype=float),
+            "contact_count": int(contact_count),
+            "contacts_so_far": int(self._contacts_so_far),
+            "topology": self.episode.topology,
+            "reached": self._reached,
+            "solver_failure": solver_failure,
+            "status": status,
+            "is_success": status == Status.SUCCESS,  # stable-baselines3's success-rate key
+        }
+        reward = handover_reward(distance, orientation_error, contact_count, self.reward_weights)
+        return observation_of_relative_pose(p_TO, orientation_error, distance), info, reward
+
+
+class TimeoutStatus(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Labels the step on which the ``TimeLimit`` below truncates an unfinished episode:
+    ``info["status"]`` FAILURE_TIMEOUT (``trials.outcome.classify`` with ``ended``).
+    Registered as an additional wrapper of ``HandoverDrake-v0``."""
+
+    def __init__(self, env: gym.Env):
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        if truncated and info["status"] == Status.IN_PROGRESS:
+            info["status"] = classify(within_tolerances=False, touched=False, ended=True)
+        return observation, reward, terminated, truncated, info

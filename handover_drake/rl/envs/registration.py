@@ -1,0 +1,18 @@
+"""Registers ``HandoverDrake-v0`` with Gymnasium (on ``import handover_drake`` and as the
+``gymnasium.envs`` entry point of the package); idempotent."""
+
+from __future__ import annotations
+
+ENV_ID = "HandoverDrake-v0"
+MAX_EPISODE_STEPS = 100  # 10 s at the 0.1 s control step: the one step limit (gymnasium's TimeLimit)
+
+
+def register_envs() -> None:
+    """Registers the env ids of the package unless already registered."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import WrapperSpec
+
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point="handover_drake.rl.envs.handover_env:HandoverEnv",
+                     max_episode_steps=MAX_EPISODE_STEPS, additional_wrappers=(WrapperSpec(
+                         "TimeoutStatus", "handover_drake.rl.envs.handover_env:TimeoutStatus", {}),))

@@ -1,0 +1,83 @@
+# PPO presets keyed by env id (rl-baselines3-zoo style); `python -m handover_drake.train --preset NAME`.
+# Read as handover_drake.rl.config.TrainConfig (typed: an unknown key is an error); `env` is a
+# handover_drake.rl.env_config.HandoverEnvConfig, `imitation` an ImitationConfig or null.
+# A preset's keys override `default`'s. `total_episodes` (if given) sets the budget in
+# episodes: total_timesteps = total_episodes * max_episode_steps (training episodes run to
+# the step limit, see handover_drake.rl.envs.handover_env). Callback frequencies are in env
+# steps of all envs together (rl/training.py divides them by n_envs for SB3).
+# vec_env: subproc (SubprocVecEnv, one process per env) or dummy (DummyVecEnv, every env in the
+# training process); n_eval_envs: the EvalCallback's envs (the same kind). n_steps is per env.
+HandoverDrake-v0:
+  default:
+    # Tuned for this task. PPO on eq. 2 alone learns the straight line to the target,
+    # which touches the receiver's hand in about a third of the trials; so PPO starts from
+    # a behaviour-cloned corridor servo (`imitation`, handover_drake/rl/imitation.py) and
+    # fine-tunes on eq. 2 with a small learning rate and exploration noise (std 0.14), the
+    # episode ending at the first touch of the hand (as an evaluation trial does). eq. 2's
+    # distance in 2 cm units: in 10 cm units PPO came to rest 7.6 mm short of the target,
+    # where a pinch does not hold a card; in 2 cm units 1 mm. A small network, large rollouts and batches and a short horizon (gamma 0.98 ~ 50
+    # steps, about one approach) suit the dense reward.
+    policy: MlpPolicy
+    # 8 envs in the training process (vec_env dummy), 128 steps each per rollout: the
+    # kinematic step is cheap, and the policy's forward pass and SB3's bookkeeping per step
+    # of all envs together cost as much again (benchmarks/train_speed.py measures it).
+    n_envs: 8
+    vec_env: dummy
+    n_eval_envs: 6  # the 60 evaluation episodes, 10 per env
+    total_timesteps: 600000
+    learning_rate: 1.0e-4
+    n_steps: 128
+    batch_size: 256
+    n_epochs: 10
+    gamma: 0.98
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    log_std_init: -2.0
+    net_arch: [64, 64]
+    normalize: true
+    # Half the training episodes start in front of the hand (a start-state curriculum:
+    # with only the real starts, PPO alone learned to hover ~10 cm away). Receivers whose
+    # target leaves the object less than 2 mm are redrawn in training only: going in
+    # there teaches PPO nothing but to stop short.
+    env: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true, distance_scale: 0.02,
+                 receiver_clearance: 0.002}
+    # Warm start (handover_drake/rl/imitation.py): behaviour cloning of the corridor servo,
+    # then PPO with the actor frozen for the first steps while the critic catches up.
+    imitation: {episodes: 600, epochs: 30, action_noise: 0.3, learning_rate: 1.0e-3, freeze_actor_steps: 50000}
+    checkpoint_freq: 50000
+    eval_freq: 50000
+    n_eval_episodes: 60
+    seed: 0
+  paper:
+    # The paper (§3.3): learning rate 1.6e-6, batch size 32, 20,000 episodes.
+    learning_rate: 1.6e-6
+    batch_size: 32
+    n_steps: 256
+    log_std_init: 0.0
+    gamma: 0.99
+    total_episodes: 20000
+    imitation: null  # PPO alone, as in the paper
+    # eq. 2 read literally: d in metres, angles in radians (see control/handover_reward.py).
+    env: {fidelity: kinematic, distance_scale: 1.0, angle_scale: 1.0}
+    checkpoint_freq: 100000
+    eval_freq: 100000
+  dynamic:
+    # Fine-tuning in the dynamic fidelity: `train --preset dynamic --init-from RUN` starts
+    # from RUN's policy (a kinematic run of the default preset; the networks must match)
+    # and trains on the station's contact dynamics (scenario hydroelastic, as the
+    # evaluation), where the arm tracks its command less precisely than the kinematic
+    # model. No curriculum starts (kinematic only); a small learning rate keeps what the
+    # kinematic run learned.
+    n_envs: 2  # the dynamic env is simulation-bound: one process per core
+    vec_env: subproc
+    n_eval_envs: 1
+    total_timesteps: 60000
+    learning_rate: 3.0e-5
+    n_steps: 512
+    imitation: null
+    env: {fidelity: dynamic, scenario_name: hydroelastic, terminate_on_contact: true, distance_scale: 0.02,
+                 receiver_clearance: 0.002}
+    checkpoint_freq: 10000
+    eval_freq: 20000
+    n_eval_episodes: 12

@@ -1,0 +1,99 @@
+"""A training run's folder: its files, its checkpoints and the policy it trained.
+
+The folder (``python -m handover_drake.train``) holds ``config.yml`` (the resolved
+``rl.config.TrainConfig``), ``command.txt``, ``model.zip`` (final), ``best_model.zip``
+(EvalCallback), ``pretrained.zip`` (the behaviour-cloned start), ``vecnormalize.pkl``
+(observation/reward normalisation statistics), ``checkpoints/`` and ``tb/``
+(TensorBoard). ``load_trained_policy(run_dir, which)`` reads one of its models with its
+statistics into a ``TrainedPolicy``.
+"""
+
+from __future__ import annotations
+
+import pickle
+import re
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from handover_drake.control.handover_observation import OBSERVATION_SIZE
+from handover_drake.control.twist_command import ACTION_SIZE
+from handover_drake.rl.config import read_run_config
+
+CHECKPOINT_PREFIX = "rl_model"
+MODEL_FILES = {"best": "best_model.zip", "final": "model.zip", "pretrained": "pretrained.zip"}
+# The normalisation statistics of each model: the cloned policy's are those at the end of cloning.
+STATS_FILES = {"best": "vecnormalize.pkl", "final": "vecnormalize.pkl", "pretrained": "pretrained_vecnormalize.pkl"}
+
+
+class TrainedPolicy:
+    """``act(observation (7,)) -> action (6,) in [-1, 1]``: an SB3 model's deterministic
+    action on the observation normalised by ``obs_normalizer`` (a VecNormalize, or None)."""
+
+    def __init__(self, model, obs_normalizer=None, name: str = "ppo"):
+        self.model = model
+        self.obs_normalizer = obs_normalizer
+        self.name = name
+
+    def act(self, observation) -> np.ndarray:
+        observation = np.asarray(observation, dtype=np.float32).reshape(1, OBSERVATION_SIZE)
+        if self.obs_normalizer is not None:
+            observation = self.obs_normalizer.normalize_obs(observation)
+        action, _ = self.model.predict(observation, deterministic=True)
+        return np.clip(np.asarray(action, dtype=float).reshape(ACTION_SIZE), -1.0, 1.0)
+
+
+def check_model_file(path: Path) -> None:
+    """FileNotFoundError / ValueError naming a missing or corrupt SB3 model zip."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"model file not found: {path}")
+    if not zipfile.is_zipfile(path):
+        raise ValueError(f"corrupt model file (not a zip archive): {path}")
+    with zipfile.ZipFile(path) as archive:
+        if "data" not in archive.namelist() or archive.testzip() is not None:
+            raise ValueError(f"corrupt model file (no SB3 'data' entry or bad CRC): {path}")
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int] | None:
+    """(model zip, vecnormalize pkl or None, steps) of the newest checkpoint, or None."""
+    best = None
+    for path in (Path(run_dir) / "checkpoints").glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):
+        match = re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", path.name)
+        if match and (best is None or int(match.group(1)) > best[2]):
+            stats = path.with_name(f"{CHECKPOINT_PREFIX}_vecnormalize_{match.group(1)}_steps.pkl")
+            best = (path, stats if stats.is_file() else None, int(match.group(1)))
+    return best
+
+
+def load_trained_policy(run_dir, which: str = "best") -> TrainedPolicy:
+    """The policy of a run folder (``which`` in ``MODEL_FILES``; "best" falls back to the
+    final model); FileNotFoundError / ValueError naming a missing or corrupt run folder,
+    model or statistics file."""
+    from stable_baselines3 import PPO
+
+    run_dir = Path(run_dir)
+    if which not in MODEL_FILES:
+        raise ValueError(f"unknown model {which!r}; expected one of {sorted(MODEL_FILES)}")
+    config = read_run_config(run_dir)
+    model_path = run_dir / MODEL_FILES[which]
+    if which == "best" and not model_path.is_file():
+        model_path = run_dir / MODEL_FILES["final"]
+    check_model_file(model_path)
+    try:
+        model = PPO.load(str(model_path), device="auto")
+    except Exception as error:
+        raise ValueError(f"corrupt model file {model_path}: {error}") from None
+    normalizer = None
+    if config.normalize:
+        stats = run_dir / STATS_FILES[which]
+        if not stats.is_file():
+            raise FileNotFoundError(f"run folder {run_dir} has no {stats.name} (normalisation statistics)")
+        try:
+            with open(stats, "rb") as f:
+                normalizer = pickle.load(f)
+            normalizer.training = False
+        except Exception as error:
+            raise ValueError(f"corrupt normalisation statistics {stats}: {error}") from None
+    return TrainedPolicy(model, normalizer, name=f"ppo ({model_path.name})")

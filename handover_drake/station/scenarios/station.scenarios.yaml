@@ -1,0 +1,44 @@
+# Named station scenarios for handover_drake.station.scenario.LoadScenario(scenario_name=...).
+# Every field not given keeps the Scenario dataclass default.
+default: {}
+
+hydroelastic:
+  plant_config:
+    time_step: 0.002
+    discrete_contact_approximation: lagged
+    contact_model: hydroelastic_with_fallback
+
+with_camera:
+  cameras:
+    hand_camera:
+      name: hand_camera
+      width: 320
+      height: 240
+      fps: 10.0
+      depth: true
+      renderer_class: RenderEngineVtk
+      focal: !FovDegrees {y: 45.0}
+      # 0.38 m from the receiver's palm, on the robot's side, looking at the fingers
+      # (perception.rendered_hand_detector.hand_viewing_camera for the default hand pose).
+      X_PB:
+        base_frame: world
+        translation: [0.4699, -0.0655, 1.2636]
+        rotation: !Rpy {deg: [-113.01, 0.0, -70.71]}
+
+# The full loop from pixels: the receiver's keypoints are detected in the camera's
+# RGB-D images (HandKeypointDetector + RenderedHandDetector) instead of read from kinematics.
+from_pixels:
+  keypoints_camera: hand_camera
+  cameras:
+    hand_camera:
+      name: hand_camera
+      width: 320
+      height: 240
+      fps: 10.0
+      depth: true
+      renderer_class: RenderEngineVtk
+      focal: !FovDegrees {y: 45.0}
+      X_PB:
+        base_frame: world
+        translation: [0.4699, -0.0655, 1.2636]
+        rotation: !Rpy {deg: [-113.01, 0.0, -70.71]}

@@ -1,0 +1,2 @@
+"""One handover trial: its outcome (``outcome.Status``, ``outcome.classify``), the physical
+closing check and the scripted handover."""

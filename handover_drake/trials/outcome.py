@@ -1,0 +1,40 @@
+"""A handover trial's outcome: one ``Status`` and one ``classify`` for the env, the
+evaluation and the scripted handover.
+
+Precedence, first match wins: the simulation failed (FAILURE_SOLVER); the robot or the
+object touched the receiver's hand (FAILURE_HUMAN_CONTACT, it stays); the object is not
+within the tolerances (IN_PROGRESS while the trial runs, FAILURE_TIMEOUT once it has
+ended: a hand closing on an object short of its target is no test of the hold); the
+closing check ran and the object fell (FAILURE_OBJECT_DROP); else SUCCESS.
+"""
+
+from __future__ import annotations
+
+import enum
+
+
+class Status(enum.StrEnum):
+    """What a trial came to (a str: it compares and serialises as its name)."""
+
+    IN_PROGRESS = "IN_PROGRESS"
+    SUCCESS = "SUCCESS"
+    FAILURE_HUMAN_CONTACT = "FAILURE_HUMAN_CONTACT"
+    FAILURE_OBJECT_DROP = "FAILURE_OBJECT_DROP"
+    FAILURE_TIMEOUT = "FAILURE_TIMEOUT"
+    FAILURE_SOLVER = "FAILURE_SOLVER"
+
+
+def classify(*, within_tolerances: bool, touched: bool, solver_failure: bool = False, ended: bool = False,
+             held: bool | None = None) -> Status:
+    """The Status of a trial (module docstring): ``within_tolerances`` of the object's pose
+    now (or at closing), ``touched`` the hand so far, ``ended`` (the step limit or the
+    closing reached), ``held`` by the closing check (None where it did not run)."""
+    if solver_failure:
+        return Status.FAILURE_SOLVER
+    if touched:
+        return Status.FAILURE_HUMAN_CONTACT
+    if not within_tolerances:
+        return Status.FAILURE_TIMEOUT if ended else Status.IN_PROGRESS
+    if held is False:
+        return Status.FAILURE_OBJECT_DROP
+    return Status.SUCCESS
