@@ -1,11 +1,11 @@
 """The trial seeds: a validation range for choosing anything, a test range for reporting.
 
 Trial ``i`` of topology ``t`` from seed base ``b`` uses seed ``b + 1000 * index(t) + i``
-(the same receiver, posture and start for every policy). Seeds below ``TEST_SEED_START``
-are the validation range: every fitted constant (``handover_drake.tuning``), benchmark
-default and test draws there. Seeds from ``TEST_SEED_START`` on are the test range: only
-``evaluate`` (its default base) reaches them, and a test checks that no source file or
-test names one.
+(the same receiver, posture and start for every policy). The test range is
+[``TEST_SEED_START``, ``TEST_SEED_STOP``): only ``evaluate`` (its default base) reaches it,
+and a test checks that no source file, test, notebook or document names a seed in it.
+Every other seed is validation: every fitted constant (``handover_drake.tuning``),
+benchmark default and test draws there.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from handover_drake.hand.topologies import TOPOLOGIES
 
 TRIALS_PER_TOPOLOGY_SPAN = 1000  # seeds between two topologies' first trials
 TEST_SEED_START = 10**6
+TEST_SEED_STOP = 2 * 10**6
 VALIDATION_SEED_BASE = 0
 
 
@@ -24,12 +25,17 @@ def trial_seed(base: int, topology: str, trial: int) -> int:
     return base + TRIALS_PER_TOPOLOGY_SPAN * TOPOLOGIES.index(topology) + trial
 
 
+def is_test_seed(seed: int) -> bool:
+    return TEST_SEED_START <= seed < TEST_SEED_STOP
+
+
 def seed_range(base: int, trials: int) -> str:
     """'validation' or 'test': the range that ``trials`` trials of every topology from ``base``
-    lie in; ValueError if they straddle ``TEST_SEED_START``."""
+    lie in; ValueError if they straddle an edge of the test range."""
     first, last = base, base + TRIALS_PER_TOPOLOGY_SPAN * (len(TOPOLOGIES) - 1) + trials - 1
-    if last < TEST_SEED_START:
-        return "validation"
-    if first >= TEST_SEED_START:
+    if is_test_seed(first) and is_test_seed(last):
         return "test"
-    raise ValueError(f"seed base {base} with {trials} trials straddles the test range's start {TEST_SEED_START}")
+    if last < TEST_SEED_START or first >= TEST_SEED_STOP:
+        return "validation"
+    raise ValueError(f"seed base {base} with {trials} trials straddles the test range "
+                     f"[{TEST_SEED_START}, {TEST_SEED_STOP})")
