@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from handover_drake.cli.errors import EXIT_NOTHING_SUCCEEDED, EXIT_OK, run_command
+from handover_drake.evaluation.backends import BACKENDS, RAY_INSTALL
 from handover_drake.evaluation.runner import (
     DEFAULT_SCENARIO,
     FIDELITIES,
@@ -20,10 +21,13 @@ from handover_drake.rl.run_folder import MODEL_FILES
 from handover_drake.trials.seeds import TEST_SEED_START
 from handover_drake.tuning import CLOSING_GATE
 
-EPILOG = """Time: a dynamic trial takes 5-15 s on one CPU core, so the full protocol (100 trials x 6
+EPILOG = f"""Time: a dynamic trial takes 5-15 s on one CPU core, so the full protocol (100 trials x 6
 topologies, policy and baseline: 1,200 trials) takes 80-120 min with --workers 2 on 2 cores;
 --no-baseline halves it; --fidelity kinematic runs in about a minute. A policy trained with
-`train --test` is untrained: about 0 % success is expected for it."""
+`train --test` is untrained: about 0 % success is expected for it.
+--backend ray runs the jobs as Ray tasks (the same results), on a local Ray of --workers CPUs
+or on a running cluster with --address (README, "Many machines"); it needs the extra:
+{RAY_INSTALL}."""
 
 
 def parse_args(argv: list[str] | None) -> EvaluationSettings:
@@ -40,7 +44,11 @@ def parse_args(argv: list[str] | None) -> EvaluationSettings:
     parser.add_argument("--out", type=Path, help="output folder (default RUN_DIR/evaluation)")
     parser.add_argument("--no-recording", action="store_true")
     parser.add_argument("--no-progress", action="store_true")
-    parser.add_argument("--workers", type=int, default=1, help="processes sharing the trials (default 1)")
+    parser.add_argument("--workers", type=int, default=1, help="processes (or a local Ray's CPUs) sharing the trials (default 1)")
+    parser.add_argument("--backend", choices=BACKENDS, default="pool",
+                        help="pool: worker processes here (default); ray: Ray tasks (the extra [distributed])")
+    parser.add_argument("--address", help="with --backend ray: the address of a running Ray cluster "
+                                          "(HOST:6379, or auto; default: a local Ray of --workers CPUs)")
     parser.add_argument("--fidelity", choices=FIDELITIES, default="dynamic",
                         help="kinematic: the training env, no closing check (default dynamic)")
     parser.add_argument("--scenario", default=DEFAULT_SCENARIO,
@@ -61,8 +69,8 @@ def parse_args(argv: list[str] | None) -> EvaluationSettings:
         run_dir=args.run_dir, model=args.model, trials=args.trials, topologies=tuple(args.topologies), seed=args.seed,
         fidelity=args.fidelity, scenario=args.scenario, closing_gate=args.closing_gate / 1000,
         shield_margin=None if args.shield is None else args.shield / 1000, baseline=not args.no_baseline,
-        workers=args.workers, recordings=not args.no_recording, out_dir=args.out, progress=not args.no_progress,
-        resume=args.resume, rerun=tuple(args.rerun))
+        workers=args.workers, backend=args.backend, address=args.address, recordings=not args.no_recording,
+        out_dir=args.out, progress=not args.no_progress, resume=args.resume, rerun=tuple(args.rerun))
 
 
 SMOKE_TEST_STEPS = 10_000  # a run trained for fewer steps is a smoke test (train --test: 256)

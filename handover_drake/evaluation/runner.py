@@ -6,7 +6,9 @@ by default from the test range) of the run's policy and, with ``baseline``, of t
 straight-line servo, with the protocol of ``evaluation.protocol``. Into ``out_dir``
 (default ``RUN_DIR/evaluation``): ``results.json`` (every trial and the summaries,
 atomically), ``success_vs_threshold.png`` (the threshold sweep), one Meshcat recording
-per topology ``recording_<topology>.html`` (the policy's first trial). While it runs,
+per topology ``recording_<topology>.html`` (the policy's first trial). The jobs run in
+this process, a process pool or as Ray tasks (``evaluation.backends``), with the same
+results trial for trial (wall times aside). While it runs,
 ``results.partial.json`` keeps every finished job (``JOB_TRIALS`` trials of one topology
 and policy, atomically): an evaluation killed part-way and run again with ``resume`` loses
 at most the jobs under way. ``rerun`` (topologies) runs a finished evaluation's trials of
@@ -23,6 +25,7 @@ from typing import NamedTuple
 
 from handover_drake.control.clearance_shield import ClearanceShield
 from handover_drake.control.servos import StraightLineServo
+from handover_drake.evaluation.backends import BACKENDS, import_ray, open_backend
 from handover_drake.evaluation.protocol import (
     format_tables,
     make_trial_env,
@@ -55,8 +58,9 @@ class EvaluationSettings:
     range), in ``fidelity`` ("dynamic": scenario ``scenario``, the hand closing at
     ``closing_gate`` m; "kinematic": no closing check, no recordings), behind the clearance
     shield with ``shield_margin`` (m; None: the run's own setting), with the straight-line
-    servo's trials beside (``baseline``); ``workers`` processes, ``recordings``,
-    ``out_dir``, ``progress``, ``resume``, ``rerun`` (module docstring)."""
+    servo's trials beside (``baseline``); ``workers`` processes of ``backend`` ("pool" or
+    "ray", on the Ray cluster at ``address`` if given: ``evaluation.backends``),
+    ``recordings``, ``out_dir``, ``progress``, ``resume``, ``rerun`` (module docstring)."""
 
     run_dir: Path
     model: str = "best"
@@ -69,6 +73,8 @@ class EvaluationSettings:
     shield_margin: float | None = None
     baseline: bool = True
     workers: int = 1
+    backend: str = "pool"
+    address: str | None = None
     recordings: bool = True
     out_dir: Path | None = None
     progress: bool = True
@@ -89,6 +95,12 @@ class EvaluationSettings:
         if self.rerun and (self.resume or not set(self.rerun) <= set(self.topologies)):
             raise ValueError(f"--rerun {' '.join(self.rerun)}: give topologies among --topologies, without --resume "
                              "(an interrupted rerun goes on with --resume alone)")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown backend {self.backend!r}; expected one of {BACKENDS}")
+        if self.address and self.backend != "ray":
+            raise ValueError("--address is the address of a Ray cluster: give it with --backend ray")
+        if self.backend == "ray":
+            import_ray()  # a missing extra is an error now, not after the recordings
         if self.shield_margin is not None:
             ClearanceShield(margin=self.shield_margin)  # a bad margin is an error now, not in every job
         seed_range(self.seed, self.trials)
@@ -149,8 +161,6 @@ def run_job(job: TrialJob) -> list[dict]:
 
 def evaluate(settings: EvaluationSettings) -> dict:
     """Runs the evaluation of ``settings`` (module docstring); returns the results dict."""
-    import multiprocessing
-
     from tqdm import tqdm
 
     s = settings.validated()
@@ -160,8 +170,10 @@ def evaluate(settings: EvaluationSettings) -> dict:
     s.out_dir.mkdir(parents=True, exist_ok=True)
     recorded_settings = s.record(env)
     partial = s.out_dir / PARTIAL_FILE
+    # absolute where it is a folder here: the Ray workers of a cluster start in other folders
+    job_run_dir = s.run_dir.absolute() if s.run_dir.is_dir() else s.run_dir
     keys, recorded, jobs = _plan_jobs(s.topologies, len(policies), s.trials, s.recordings,
-                                      (s.run_dir, s.model), (s.seed, env, s.closing_gate))
+                                      (job_run_dir, s.model), (s.seed, env, s.closing_gate))
     done = _finished_jobs(partial, recorded_settings) if s.resume else {}
     if s.rerun:
         kept = _jobs_of_results(s.out_dir / "results.json", recorded_settings, keys, jobs,
@@ -190,14 +202,10 @@ def evaluate(settings: EvaluationSettings) -> dict:
             # the policy's jobs before the baseline's: an interrupted evaluation has the policy's figures first
             pending = sorted(((key, job) for key, job in jobs.items() if key not in done),
                              key=lambda keyed: keyed[1].policy_index)
-            if s.workers == 1:
-                for key, job in pending:
-                    finished(key, run_job(job))
-            elif pending:
-                # spawn, not fork: this process already runs Meshcat's and torch's threads. Leaving
-                # the block (an error, Ctrl-C, SIGTERM) terminates the workers.
-                with multiprocessing.get_context("spawn").Pool(min(s.workers, len(pending))) as pool:
-                    for key, records in pool.imap_unordered(_run_keyed_job, pending):
+            if pending:
+                # Leaving the block (an error, Ctrl-C, SIGTERM) stops the jobs under way.
+                with open_backend(s.backend, min(s.workers, len(pending)), s.address) as backend:
+                    for key, records in backend.map_unordered(run_job, pending):
                         finished(key, records)
     except (KeyboardInterrupt, SystemExit):
         kept = sum(len(records) for records in done.values())
@@ -267,11 +275,6 @@ def _jobs_of_results(path: Path, settings: dict, keys: list[str], jobs: dict, po
     if start != len(trials):
         raise ValueError(f"results {path} hold {len(trials)} trials, these settings plan {start}")
     return done
-
-
-def _run_keyed_job(keyed_job: tuple) -> tuple[str, list[dict]]:
-    key, job = keyed_job
-    return key, run_job(job)
 
 
 def _finished_jobs(partial: Path, settings: dict) -> dict:
