@@ -2,7 +2,9 @@
 
 import json
 
+import cv2
 import pytest
+from PIL import Image
 
 from handover_drake.cli import demo
 from handover_drake.grasp.target_refinement import approach_direction
@@ -29,15 +31,20 @@ def test_receiver_hand_holds_the_object_for_one_second_after_release(code):
     assert outcome.status == "SUCCESS"
 
 
-def test_demo_test_mode_writes_html_recordings_and_a_summary(tmp_path, capsys):
-    assert demo.main(["--test", "--topologies", "wc", "--out", str(tmp_path)]) == 0
+@pytest.mark.parametrize("mode", [["--scripted"], []], ids=["scripted", "learned"])
+def test_demo_test_mode_writes_recordings_pictures_an_animation_and_a_summary(mode, tmp_path, capsys):
+    assert demo.main([*mode, "--test", "--topologies", "wc", "--out", str(tmp_path), "--no-progress"]) == 0
     html = (tmp_path / "handover_wc.html").read_text()
     assert html.lstrip().lower().startswith("<!doctype html") or "<html" in html[:200].lower()
     assert "meshcat" in html.lower() and len(html) > 10_000
+    picture = cv2.imread(str(tmp_path / "handover_wc.png"))
+    assert picture.shape == (480, 640, 3) and picture.std() > 10  # a rendered scene, not a blank
+    with Image.open(tmp_path / "handover_wc.gif") as animation:
+        assert animation.n_frames > 5
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["trials"][0]["topology"] == "wc"
     assert summary["trials"][0]["status"] == "SUCCESS"
-    assert "handovers succeeded" in capsys.readouterr().out
+    assert ("learned" in capsys.readouterr().out) == (not mode)
 
 
 def test_demo_rejects_an_unknown_topology(capsys):

@@ -4,6 +4,7 @@
                                    [--total-timesteps N] [--test]
     python -m handover_drake.train --resume RUN_DIR
     python -m handover_drake.train --preset dynamic --init-from RUN_DIR [--run-dir DIR]
+    python -m handover_drake.train --run-dir runs/shipped --ship   # the policy shipped in the package
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from handover_drake.rl.config import (
     test_config,
 )
 from handover_drake.rl.envs.registration import ENV_ID
+from handover_drake.rl.run_folder import ship_run
 from handover_drake.rl.training import train
 
 EPILOG = f"""presets ({PRESETS_FILE.relative_to(PRESETS_FILE.parents[2])}):
@@ -45,6 +47,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--total-timesteps", type=int, help="override the preset's budget")
     parser.add_argument("--test", action="store_true", help="shrink everything to seconds")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--ship", action="store_true",
+                        help="then copy the run's best model, statistics and config into the package "
+                             "(the shipped policy: handover_drake/rl/shipped/)")
     return parser.parse_args(argv)
 
 
@@ -67,6 +72,9 @@ def main(argv: list[str] | None = None) -> Path:
         if args.resume is not None:
             write_text_atomic(Path(run_dir) / "config.yml", config.to_yaml())
     path = train(config, run_dir, resume=args.resume is not None, progress_bar=not args.no_progress, argv=argv)
+    if args.ship:
+        for written in ship_run(run_dir):
+            print(f"shipped {written}")
     if args.test:
         print("--test: a smoke-test run of a few hundred steps; its policy is untrained, and evaluating it "
               "gives about 0 % success by design")

@@ -26,10 +26,9 @@ from handover_drake.geometry import within_tolerances
 from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.rl.env_config import HandoverEnvConfig
 from handover_drake.rl.envs.registration import ENV_ID, MAX_EPISODE_STEPS
-from handover_drake.trials.outcome import Status, classify
+from handover_drake.trials.outcome import SETTLE_STEPS, Status, classify
 from handover_drake.tuning import CLOSING_GATE
 
-SETTLE_STEPS = 20  # at most 2 s after the tolerances are first reached
 POSITION_SWEEP = (0.003, 0.005, 0.007, 0.010, 0.015, 0.020, 0.030, 0.060)  # m
 ORIENTATION_SWEEP = (0.05, 0.1, 0.2)  # rad per axis
 

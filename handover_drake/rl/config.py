@@ -22,6 +22,8 @@ from handover_drake.rl.env_config import HandoverEnvConfig
 from handover_drake.rl.envs.registration import ENV_ID, MAX_EPISODE_STEPS
 
 PRESETS_FILE = Path(__file__).resolve().parent / "hyperparams" / "ppo.yml"
+SHIPPED = Path(__file__).resolve().parent / "shipped"  # the run folder of the policy shipped with the package
+SHIPPED_NAME = "shipped"  # a run folder argument that names it
 # subproc: one process per env (SubprocVecEnv); dummy: every env in the training process,
 # stepped in turn (DummyVecEnv): where the env step is cheap, the policy's forward pass and
 # SB3's bookkeeping per step cost more than the step, and n envs share them.
@@ -137,9 +139,16 @@ def test_config(config: TrainConfig) -> TrainConfig:
                           eval_freq=128, n_eval_episodes=1, n_eval_envs=1, imitation=imitation)
 
 
+def resolve_run_dir(run_dir) -> Path:
+    """``run_dir`` as a path: ``SHIPPED`` for the name ``shipped`` (unless a folder of that name
+    exists here)."""
+    run_dir = Path(run_dir)
+    return SHIPPED if str(run_dir) == SHIPPED_NAME and not run_dir.exists() else run_dir
+
+
 def read_run_config(run_dir: Path) -> TrainConfig:
     """The TrainConfig of a run folder; FileNotFoundError / ValueError naming the problem."""
-    run_dir = Path(run_dir)
+    run_dir = resolve_run_dir(run_dir)
     if not run_dir.is_dir():
         raise FileNotFoundError(f"run folder not found: {run_dir}")
     path = run_dir / "config.yml"

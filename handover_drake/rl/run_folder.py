@@ -5,7 +5,10 @@ The folder (``python -m handover_drake.train``) holds ``config.yml`` (the resolv
 (EvalCallback), ``pretrained.zip`` (the behaviour-cloned start), ``vecnormalize.pkl``
 (observation/reward normalisation statistics), ``checkpoints/`` and ``tb/``
 (TensorBoard). ``load_trained_policy(run_dir, which)`` reads one of its models with its
-statistics into a ``TrainedPolicy``.
+statistics into a ``TrainedPolicy``. The package ships one trained policy: the default
+preset's best model with its statistics and config in ``rl/shipped/`` (``rl.config.SHIPPED``;
+``load_shipped_policy()``, or the run folder name ``shipped`` wherever a run folder is
+asked for); ``ship_run(run_dir)`` copies a run's into place.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ import numpy as np
 
 from handover_drake.control.handover_observation import OBSERVATION_SIZE
 from handover_drake.control.twist_command import ACTION_SIZE
-from handover_drake.rl.config import read_run_config
+from handover_drake.files import write_bytes_atomic
+from handover_drake.rl.config import SHIPPED, read_run_config, resolve_run_dir
 
 CHECKPOINT_PREFIX = "rl_model"
 MODEL_FILES = {"best": "best_model.zip", "final": "model.zip", "pretrained": "pretrained.zip"}
@@ -67,13 +71,18 @@ def latest_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int] | None:
     return best
 
 
+def load_shipped_policy() -> TrainedPolicy:
+    """The policy shipped with the package (module docstring)."""
+    return load_trained_policy(SHIPPED, "best")
+
+
 def load_trained_policy(run_dir, which: str = "best") -> TrainedPolicy:
     """The policy of a run folder (``which`` in ``MODEL_FILES``; "best" falls back to the
     final model); FileNotFoundError / ValueError naming a missing or corrupt run folder,
     model or statistics file."""
     from stable_baselines3 import PPO
 
-    run_dir = Path(run_dir)
+    run_dir = resolve_run_dir(run_dir)
     if which not in MODEL_FILES:
         raise ValueError(f"unknown model {which!r}; expected one of {sorted(MODEL_FILES)}")
     config = read_run_config(run_dir)
@@ -97,3 +106,16 @@ def load_trained_policy(run_dir, which: str = "best") -> TrainedPolicy:
         except Exception as error:
             raise ValueError(f"corrupt normalisation statistics {stats}: {error}") from None
     return TrainedPolicy(model, normalizer, name=f"ppo ({model_path.name})")
+
+
+SHIPPED_FILES = ("config.yml", MODEL_FILES["best"], STATS_FILES["best"])
+
+
+def ship_run(run_dir, destination: Path = SHIPPED) -> list[Path]:
+    """Copies ``run_dir``'s best model, its statistics and its config into ``destination``
+    (the package's shipped policy), after loading them once; returns the written paths."""
+    run_dir = Path(run_dir)
+    load_trained_policy(run_dir, "best")
+    if not (run_dir / MODEL_FILES["best"]).is_file():
+        raise FileNotFoundError(f"run folder {run_dir} has no {MODEL_FILES['best']} to ship")
+    return [write_bytes_atomic(destination / name, (run_dir / name).read_bytes()) for name in SHIPPED_FILES]

@@ -66,6 +66,7 @@ from pydrake.visualization import ApplyVisualizationConfig
 from handover_drake.assets import add_package, model_url
 from handover_drake.hand.schunk import SCHUNK_ACTUATED_JOINTS, schunk_joint_angles
 from handover_drake.hand.schunk_postures import template_postures
+from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE, object_hold_pose
 from handover_drake.station.robots import (
     AR10_ACTUATED_JOINTS,
@@ -386,6 +387,12 @@ class HandoverStation(Diagram):
         """The receiver's 21 hand keypoints (21, 3) in world, from the ``schunk.keypoints``
         port in ``station_context``."""
         return self.GetOutputPort("schunk.keypoints").Eval(station_context).reshape(21, 3)
+
+    def recognized_topology(self, station_context) -> str:
+        """The topology code the station's grasp classifier gives the receiver's hand (its
+        ``grasp.topology`` output; with ``target_from_keypoints`` only)."""
+        index = int(round(self.GetOutputPort("grasp.topology").Eval(station_context)[0]))
+        return TOPOLOGIES[index]
 
     def set_object_held(self, station_context, held: bool) -> None:
         """Activates (held) or releases (not held) the AR10's grasp weld in ``station_context``."""

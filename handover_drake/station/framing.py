@@ -22,8 +22,8 @@ from handover_drake.station.scenario import Scenario
 # Where the view looks, in the receiver's hand frame's world offsets (m): a little in front of
 # the hand toward the robot and above it, where the object arrives; and where the eye is,
 # relative to that point: beside and in front of the hand, looking down a little.
-LOOK_AT_FROM_HAND = np.array([-0.10, -0.02, 0.10])
-EYE_FROM_LOOK_AT = np.array([-0.30, -0.55, 0.22])
+LOOK_AT_FROM_HAND = np.array([-0.08, -0.02, 0.08])
+EYE_FROM_LOOK_AT = np.array([0.16, -0.50, 0.22])
 
 
 def look_at(p_WEye, p_WTarget, up=(0.0, 0.0, 1.0)) -> RigidTransform:

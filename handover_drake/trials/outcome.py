@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import enum
 
+STEP_LIMIT = 100  # control steps of 0.1 s: a trial (and an env episode) lasts at most 10 s
+SETTLE_STEPS = 20  # at most 2 s more, once within the tolerances, to come within the closing gate
+
 
 class Status(enum.StrEnum):
     """What a trial came to (a str: it compares and serialises as its name)."""

@@ -77,11 +77,13 @@ def run_scripted_handover(station: HandoverStation, closed_posture: np.ndarray,
                           position_tolerance: float = POSITION_TOLERANCE,
                           orientation_tolerance: float = ORIENTATION_TOLERANCE,
                           X_WT: RigidTransform | None = None,
-                          approach_from_T=(1.0, 0.0, 0.0)) -> HandoverOutcome:
+                          approach_from_T=(1.0, 0.0, 0.0), observer=None) -> HandoverOutcome:
     """Runs one scripted handover in ``station`` (a new Diagram wraps it) and returns its outcome.
 
     ``X_WT`` defaults to the station's own target (estimated from the receiver's
-    keypoints). With ``meshcat`` the run is recorded there (the caller publishes it).
+    keypoints). With ``meshcat`` the run is recorded there (the caller publishes it);
+    ``observer(station_context, final)`` sees the station's context every 0.05 s of the
+    approach (final False) and at the end (True).
     """
     timing = timing or TrialTiming()
     handles = station.handles
@@ -115,6 +117,8 @@ def run_scripted_handover(station: HandoverStation, closed_posture: np.ndarray,
     steps = max(int(round((timing.approach + timing.settle) / 0.05)), 1)
     for k in range(1, steps + 1):
         simulator.AdvanceTo(k * (timing.approach + timing.settle) / steps)
+        if observer is not None:
+            observer(station_context, False)
         contacts = count_contacts_between(
             plant, plant.EvalSceneGraphInspector(plant_context),
             plant.get_contact_results_output_port().Eval(plant_context),
@@ -126,6 +130,8 @@ def run_scripted_handover(station: HandoverStation, closed_posture: np.ndarray,
     reached = within_tolerances(distance, rotation_error, position_tolerance, orientation_tolerance)
 
     held, drift = close_and_hold(simulator, station, station_context, closed_posture, timing)
+    if observer is not None:
+        observer(station_context, True)
     if meshcat is not None:
         meshcat.StopRecording()
 

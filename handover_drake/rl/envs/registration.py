@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+from handover_drake.trials.outcome import STEP_LIMIT
+
 ENV_ID = "HandoverDrake-v0"
-MAX_EPISODE_STEPS = 100  # 10 s at the 0.1 s control step: the one step limit (gymnasium's TimeLimit)
+MAX_EPISODE_STEPS = STEP_LIMIT  # 10 s at the 0.1 s control step: gymnasium's TimeLimit
 
 
 def register_envs() -> None:

@@ -42,3 +42,25 @@ from_pixels:
         base_frame: world
         translation: [0.4699, -0.0655, 1.2636]
         rotation: !Rpy {deg: [-113.01, 0.0, -70.71]}
+
+# The learned handover from the station's camera (the demo): hydroelastic contact, as the
+# evaluation, and the receiver's keypoints detected in the camera's RGB-D images.
+handover_from_pixels:
+  plant_config:
+    time_step: 0.002
+    discrete_contact_approximation: lagged
+    contact_model: hydroelastic_with_fallback
+  keypoints_camera: hand_camera
+  cameras:
+    hand_camera:
+      name: hand_camera
+      width: 320
+      height: 240
+      fps: 0.1  # the waiting hand is seen once, before the robot comes near and hides it
+      depth: true
+      renderer_class: RenderEngineVtk
+      focal: !FovDegrees {y: 45.0}
+      X_PB:
+        base_frame: world
+        translation: [0.4699, -0.0655, 1.2636]
+        rotation: !Rpy {deg: [-113.01, 0.0, -70.71]}

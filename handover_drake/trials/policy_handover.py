@@ -1,0 +1,121 @@
+"""One handover by a policy inside one Drake Diagram: the station sees the receiver's hand,
+its own chain estimates the target, the policy brings the object there, the hand closes.
+
+The Diagram: the station (its ``target.X_WT`` from the receiver's keypoints, the grasp
+classifier and the object pose estimator; from the camera's pixels in a ``from_pixels``
+scenario) closed by ``control.loops.add_policy_loop`` (observation -> PpoPolicyController
+-> TwistCommand, behind a clearance shield if given). The policy acts every control step
+until the object is within the tolerances and then until it is within the closing gate (at
+most ``SETTLE_STEPS`` more), or until ``STEP_LIMIT``; a touch of the receiver's hand ends
+the trial. Then, unless the grasp is uncertain or the hand was touched, the policy stops,
+the shield is switched off and the hand closes and must hold (``close_and_hold``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from handover_drake.control.clearance_shield import ClearanceShield
+from handover_drake.control.loops import add_policy_loop
+from handover_drake.control.twist_command import CONTROL_PERIOD
+from handover_drake.geometry import pose_error, within_tolerances
+from handover_drake.station.builder import HandoverStation, schunk_waiting_positions
+from handover_drake.station.contacts import count_contacts_between
+from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
+from handover_drake.trials.outcome import SETTLE_STEPS, STEP_LIMIT, Status, classify
+from handover_drake.trials.scripted_handover import TrialTiming, close_and_hold
+from handover_drake.tuning import CLOSING_GATE
+
+# Called with the station's context after each control step (final False) and once at the
+# end of the trial (final True), e.g. to grab camera frames.
+Observer = Callable[[object, bool], None]
+
+
+@dataclass
+class PolicyHandoverOutcome:
+    """What one policy handover measured (metres, radians, seconds of simulated time)."""
+
+    topology: str
+    recognized_topology: str
+    steps: int
+    position_error: float
+    orientation_error: tuple[float, float, float]
+    contacts_before_closing: int
+    held: bool | None
+    hold_drift: float | None
+    status: Status
+    sim_time: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {**asdict(self), "status": str(self.status)}
+
+
+def run_policy_handover(station: HandoverStation, policy, closed_posture: np.ndarray,
+                        shield: ClearanceShield | None = None, timing: TrialTiming | None = None, meshcat=None,
+                        observer: Observer | None = None,
+                        closing_gate: float = CLOSING_GATE) -> PolicyHandoverOutcome:
+    """Runs one handover of ``policy`` (``act(observation) -> action``) in ``station`` (a new
+    Diagram wraps it; a scenario with ``target_from_keypoints``) and returns its outcome.
+    With ``meshcat`` the run is recorded there (the caller publishes it); ``observer`` sees the
+    station's context after every control step and once at the end (``Observer``)."""
+    timing = timing or TrialTiming()
+    scenario, handles, plant = station.scenario, station.handles, station.plant()
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("station", station)
+    controller, twist, *_ = add_policy_loop(builder, station, policy, shield=shield)
+    diagram = builder.Build()
+    diagram.set_name("policy_handover")
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    station_context = station.GetMyMutableContextFromRoot(context)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    station.GetInputPort("ar10.position").FixValue(station_context, np.asarray(AR10_PRESENT_POSTURE))
+    station.GetInputPort("schunk.position").FixValue(station_context, schunk_waiting_positions(scenario))
+    twist.set_desired(twist.GetMyMutableContextFromRoot(context),
+                      plant.EvalBodyPoseInWorld(plant_context, handles.object_body))
+    simulator.Initialize()
+    if meshcat is not None:
+        meshcat.StartRecording(set_visualizations_while_recording=False)
+    inspector = plant.EvalSceneGraphInspector(plant_context)
+    max_contacts, steps, settle = 0, 0, None
+    while steps < STEP_LIMIT:
+        simulator.AdvanceTo((steps + 1) * CONTROL_PERIOD)
+        steps += 1
+        if observer is not None:
+            observer(station_context, False)
+        max_contacts = max(max_contacts, count_contacts_between(
+            plant, inspector, plant.get_contact_results_output_port().Eval(plant_context),
+            [handles.schunk], [handles.sawyer, handles.ar10, handles.object]))
+        if max_contacts:
+            break
+        X_WT = station.GetOutputPort("target.X_WT").Eval(station_context)
+        distance, rotation_error = pose_error(plant.EvalBodyPoseInWorld(plant_context, handles.object_body), X_WT)
+        if settle is None and within_tolerances(distance, rotation_error):
+            settle = 0
+        elif settle is not None:
+            settle += 1
+        if settle is not None and (distance <= closing_gate or settle >= SETTLE_STEPS):
+            break
+    X_WT = station.GetOutputPort("target.X_WT").Eval(station_context)
+    distance, rotation_error = pose_error(plant.EvalBodyPoseInWorld(plant_context, handles.object_body), X_WT)
+    within = within_tolerances(distance, rotation_error)
+    recognized = station.recognized_topology(station_context)
+    held = drift = None
+    if within and not max_contacts:
+        controller.set_active(controller.GetMyMutableContextFromRoot(context), False)
+        twist.set_shield_active(twist.GetMyMutableContextFromRoot(context), False)
+        held, drift = close_and_hold(simulator, station, station_context, closed_posture, timing)
+    if observer is not None:
+        observer(station_context, True)
+    if meshcat is not None:
+        meshcat.StopRecording()
+    status = classify(within_tolerances=within, touched=max_contacts > 0, ended=True, held=held)
+    return PolicyHandoverOutcome(scenario.topology, recognized, steps, float(distance),
+                                 tuple(float(e) for e in rotation_error), int(max_contacts), held, drift, status,
+                                 context.get_time())

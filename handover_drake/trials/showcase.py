@@ -1,0 +1,110 @@
+"""Handovers to show: one per topology, each recorded in Meshcat (framed on the hands), a PNG
+of its end from a VTK camera, and one animated GIF of a whole handover.
+
+``run_showcase(policy, topologies, out_dir)`` runs, for each topology, the learned handover
+(``trials.policy_handover``: the station's camera sees the receiver's hand, the policy
+brings the object) or, with ``policy`` None, the scripted one (``trials.scripted_handover``:
+a straight approach to the eq. 1 target of the known topology). It writes into
+``out_dir``: ``handover_<code>.html`` (self-contained Meshcat recording, its camera on the
+handover), ``handover_<code>.png`` (the end, from ``station.framing.handover_camera``),
+``handover_<gif_topology>.gif`` and ``summary.json`` (every outcome), atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from tqdm import tqdm
+
+from handover_drake.control.clearance_shield import ClearanceShield
+from handover_drake.files import write_bytes_atomic, write_text_atomic
+from handover_drake.grasp.target_refinement import approach_direction
+from handover_drake.hand.schunk_postures import template_postures
+from handover_drake.station.builder import MakeHandoverStation
+from handover_drake.station.framing import (
+    frame_meshcat,
+    save_rgb_png,
+    with_handover_camera,
+)
+from handover_drake.station.receiver_target import receiver_target
+from handover_drake.station.scenario import LoadScenario
+from handover_drake.trials.policy_handover import run_policy_handover
+from handover_drake.trials.scripted_handover import TrialTiming, run_scripted_handover
+
+CAMERA = "overview"
+GIF_SIZE = (480, 360)  # pixels: the GIF's frames, scaled from the camera's
+GIF_FRAME_STEP = 2  # a GIF frame every this many control steps (0.2 s: 5 frames per second)
+
+
+def _rgb_array(image) -> np.ndarray:
+    return np.array(image.data, dtype=np.uint8).reshape(image.height(), image.width(), -1)[..., :3].copy()
+
+
+def write_gif(frames: list[np.ndarray], path: Path, seconds_per_frame: float) -> Path:
+    """An animated GIF of RGB ``frames`` (H, W, 3), looping, written atomically."""
+    from PIL import Image
+
+    if not frames:
+        raise ValueError(f"no frames for {path}")
+    images = [Image.fromarray(f).resize(GIF_SIZE, Image.Resampling.LANCZOS) for f in frames]
+    buffer = io.BytesIO()
+    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
+                   duration=int(1000 * seconds_per_frame), loop=0, optimize=True)
+    return write_bytes_atomic(path, buffer.getvalue())
+
+
+def run_showcase(policy, topologies, out_dir: Path, scenario_name: str, shield: ClearanceShield | None = None,
+                 timing: TrialTiming | None = None, gif_topology: str | None = None,
+                 progress: bool = True) -> list[dict]:
+    """The handovers of ``topologies`` (module docstring); returns their outcome dicts, each with
+    the names of its files. ``scenario_name``: the station scenario (for the learned handover, one
+    whose keypoints come from the camera, e.g. ``handover_from_pixels``)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    base = LoadScenario(scenario_name=scenario_name)
+    gif_topology = gif_topology or topologies[0]
+    meshcat = Meshcat()
+    outcomes, started = [], time.perf_counter()
+    for code in tqdm(topologies, desc="handover per topology", unit="topology", disable=not progress):
+        meshcat.Delete()
+        meshcat.DeleteRecording()
+        scenario = with_handover_camera(base.replace(topology=code), CAMERA)
+        station = MakeHandoverStation(scenario, meshcat)
+        frame_meshcat(meshcat, scenario)
+        camera = station.GetOutputPort(f"{CAMERA}.rgb_image")
+        frames: list[np.ndarray] = []
+        picture = out_dir / f"handover_{code}.png"
+        every = GIF_FRAME_STEP if policy is not None else 2 * GIF_FRAME_STEP  # the scripted observer: every 0.05 s
+
+        def observe(station_context, final: bool, seen=[0]) -> None:
+            seen[0] += 1
+            if code == gif_topology and (final or seen[0] % every == 0):
+                frames.append(_rgb_array(camera.Eval(station_context)))
+            if final:
+                save_rgb_png(camera.Eval(station_context), picture)
+
+        trial_started = time.perf_counter()
+        if policy is None:
+            outcome = run_scripted_handover(
+                station, template_postures(code)[1], timing, meshcat=meshcat,
+                X_WT=receiver_target(station, station.CreateDefaultContext(), code, "keypoints"),
+                approach_from_T=approach_direction(scenario.object_name), observer=observe)
+        else:
+            outcome = run_policy_handover(station, policy, template_postures(code)[1], shield, timing,
+                                          meshcat=meshcat, observer=observe)
+        record = {**outcome.as_dict(), "wall_time_s": time.perf_counter() - trial_started, "picture": picture.name}
+        meshcat.PublishRecording()
+        record["recording"] = write_text_atomic(out_dir / f"handover_{code}.html", meshcat.StaticHtml()).name
+        if frames:
+            record["animation"] = write_gif(frames, out_dir / f"handover_{code}.gif", 0.1 * GIF_FRAME_STEP).name
+        outcomes.append(record)
+    summary = {"scenario": scenario_name, "policy": getattr(policy, "name", "scripted approach"),
+               "shield_margin": None if shield is None else shield.margin,
+               "wall_time_s": time.perf_counter() - started, "trials": outcomes}
+    write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))
+    return outcomes
