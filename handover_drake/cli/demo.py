@@ -18,7 +18,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from handover_drake.cli.errors import EXIT_NOTHING_SUCCEEDED, EXIT_OK
+from handover_drake.cli.errors import EXIT_BAD_INPUT, EXIT_NOTHING_SUCCEEDED, EXIT_OK, fail
 from handover_drake.control.clearance_shield import ClearanceShield
 from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.rl.run_folder import load_shipped_policy
@@ -43,6 +43,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--no-shield", action="store_true", help="the policy without the clearance shield")
     parser.add_argument("--scenario", help=f"named station scenario (default: {LEARNED_SCENARIO}, "
                                            f"with --scripted {SCRIPTED_SCENARIO})")
+    parser.add_argument("--photo", type=Path, metavar="PATH",
+                        help="a photo of a real hand (MediaPipe, the [vision] extra) poses the receiver, and the "
+                             "learned handover goes to that hand")
     parser.add_argument("--test", action="store_true", help="fast mode: short closing and hold, for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser.parse_args(argv)
@@ -52,13 +55,35 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     policy = None if args.scripted else load_shipped_policy()
     shield = None if args.scripted or args.no_shield else ClearanceShield(margin=SHIELD_MARGIN)
-    scenario = args.scenario or (SCRIPTED_SCENARIO if args.scripted else LEARNED_SCENARIO)
     timing = TrialTiming(approach=2.0, settle=0.2, close=0.5, hold=1.0) if args.test else TrialTiming()
+    if args.photo is not None:
+        return _photo(args, policy, shield, timing)
+    scenario = args.scenario or (SCRIPTED_SCENARIO if args.scripted else LEARNED_SCENARIO)
     outcomes = run_showcase(policy, args.topologies, args.out, scenario, shield, timing,
                             progress=not args.no_progress)
     _print_table(outcomes, args.out, "scripted handover" if args.scripted else
                  f"learned handover ({policy.name}{', behind the clearance shield' if shield else ''})")
     return EXIT_OK if any(o["status"] == Status.SUCCESS for o in outcomes) else EXIT_NOTHING_SUCCEEDED
+
+
+def _photo(args, policy, shield, timing) -> int:
+    """``--photo``: the handover to the hand in the photo; a photo that gets none is a clear
+    message (exit 2 for an unreadable file, 1 for no hand or an uncertain grasp)."""
+    from handover_drake.grasp.recognition import GraspRecognizer
+    from handover_drake.perception.backends import make_backend
+    from handover_drake.trials.photo_handover import PhotoRefused, hand_over_to_photo
+
+    if args.scripted:
+        return fail("--photo runs the learned handover: leave out --scripted")
+    try:
+        summary = hand_over_to_photo(args.photo, policy, make_backend("mediapipe"), GraspRecognizer.load_default(),
+                                     args.out, shield, timing, args.scenario or SCRIPTED_SCENARIO)
+    except PhotoRefused as refusal:
+        return fail(str(refusal), EXIT_BAD_INPUT if refusal.bad_input else EXIT_NOTHING_SUCCEEDED)
+    for note in summary["notes"]:
+        print(f"note: {note}")
+    _print_table([summary], args.out, f"learned handover to the hand of {args.photo.name}")
+    return EXIT_OK if summary["status"] == Status.SUCCESS else EXIT_NOTHING_SUCCEEDED
 
 
 def _print_table(outcomes: list[dict], out: Path, title: str) -> None:

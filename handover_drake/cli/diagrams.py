@@ -29,7 +29,8 @@ def write_station_diagram(out: Path, scenario_name: str = "default", max_depth: 
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m handover_drake.diagrams", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m handover_drake.diagrams",
+                                     description="Regenerate the station's diagram (.dot, and .svg with Graphviz).")
     parser.add_argument("--out", type=Path, default=Path("diagrams"))
     parser.add_argument("--scenario", default="default")
     args = parser.parse_args(argv)

@@ -25,7 +25,6 @@ from handover_drake.control.loops import add_policy_loop
 from handover_drake.control.twist_command import CONTROL_PERIOD
 from handover_drake.geometry import pose_error, within_tolerances
 from handover_drake.station.builder import HandoverStation, schunk_waiting_positions
-from handover_drake.station.contacts import count_contacts_between
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
 from handover_drake.trials.outcome import SETTLE_STEPS, STEP_LIMIT, Status, classify
 from handover_drake.trials.scripted_handover import TrialTiming, close_and_hold
@@ -82,16 +81,13 @@ def run_policy_handover(station: HandoverStation, policy, closed_posture: np.nda
     simulator.Initialize()
     if meshcat is not None:
         meshcat.StartRecording(set_visualizations_while_recording=False)
-    inspector = plant.EvalSceneGraphInspector(plant_context)
     max_contacts, steps, settle = 0, 0, None
     while steps < STEP_LIMIT:
         simulator.AdvanceTo((steps + 1) * CONTROL_PERIOD)
         steps += 1
         if observer is not None:
             observer(station_context, False)
-        max_contacts = max(max_contacts, count_contacts_between(
-            plant, inspector, plant.get_contact_results_output_port().Eval(plant_context),
-            [handles.schunk], [handles.sawyer, handles.ar10, handles.object]))
+        max_contacts = max(max_contacts, station.receiver_contacts(station_context))
         if max_contacts:
             break
         X_WT = station.GetOutputPort("target.X_WT").Eval(station_context)

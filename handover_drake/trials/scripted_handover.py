@@ -24,7 +24,6 @@ from handover_drake.geometry import (
     within_tolerances,
 )
 from handover_drake.station.builder import HandoverStation, schunk_waiting_positions
-from handover_drake.station.contacts import count_contacts_between
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
 from handover_drake.station.pose_trajectory_source import PoseTrajectorySource
 from handover_drake.trials.outcome import Status, classify
@@ -119,10 +118,7 @@ def run_scripted_handover(station: HandoverStation, closed_posture: np.ndarray,
         simulator.AdvanceTo(k * (timing.approach + timing.settle) / steps)
         if observer is not None:
             observer(station_context, False)
-        contacts = count_contacts_between(
-            plant, plant.EvalSceneGraphInspector(plant_context),
-            plant.get_contact_results_output_port().Eval(plant_context),
-            [handles.schunk], [handles.sawyer, handles.ar10, handles.object])
+        contacts = station.receiver_contacts(station_context)
         max_contacts = max(max_contacts, contacts)
 
     X_WO = plant.EvalBodyPoseInWorld(plant_context, handles.object_body)

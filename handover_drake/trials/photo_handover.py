@@ -1,0 +1,110 @@
+"""A photo of a real hand poses the simulated receiver, and the robot hands the object to it.
+
+``hand_over_to_photo``: the photo's 21 keypoints (a detector backend, e.g. MediaPipe) -> the
+grasp topology (``grasp.recognition``; an uncertain grasp gets no handover) -> the Schunk
+SVH posed like that hand (``hand.retarget.retarget_to_schunk``: its 9 joints fitted to the
+keypoints, scaled to the SVH) -> the learned handover to that hand in one Diagram
+(``trials.policy_handover``: the station's own chain estimates the target from the posed
+hand's keypoints) -> the hand closes as the topology closes, from its own posture. Writes a
+Meshcat recording, a side-by-side PNG (the photo with its keypoints | the posed SVH with
+the object) and ``summary.json``. A photo it cannot hand over to raises ``PhotoRefused``
+with the reason, before anything is simulated or written.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from pydrake.geometry import Meshcat
+
+from handover_drake.files import write_bytes_atomic, write_text_atomic
+from handover_drake.grasp.recognition import GraspRecognizer, recognize_image
+from handover_drake.hand.retarget import retarget_to_schunk
+from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER
+from handover_drake.hand.schunk_postures import template_postures
+from handover_drake.perception.detector import (
+    DetectionStatus,
+    HandKeypointDetectorBackend,
+)
+from handover_drake.perception.lifting import mirror_to_right_hand
+from handover_drake.station.builder import MakeHandoverStation
+from handover_drake.station.framing import frame_meshcat, with_handover_camera
+from handover_drake.station.scenario import LoadScenario
+from handover_drake.trials.policy_handover import run_policy_handover
+
+CAMERA = "overview"
+
+
+class PhotoRefused(Exception):
+    """A photo that gets no handover: ``reason`` says why; ``bad_input`` for an unreadable file."""
+
+    def __init__(self, reason: str, bad_input: bool = False):
+        super().__init__(reason)
+        self.bad_input = bad_input
+
+
+def closed_posture_from(waiting: np.ndarray, topology: str) -> np.ndarray:
+    """The receiver's closed hand: its own waiting posture moved as the topology's template
+    closes (closed template - waiting template), within the SVH's limits."""
+    template_waiting, template_closed = template_postures(topology)
+    return np.clip(np.asarray(waiting) + (template_closed - template_waiting), SCHUNK_LOWER, SCHUNK_UPPER)
+
+
+def side_by_side(left_rgb: np.ndarray, right_rgb: np.ndarray, height: int = 480) -> np.ndarray:
+    """Two RGB images scaled to ``height`` and put side by side."""
+    def scaled(image):
+        return cv2.resize(image, (round(image.shape[1] * height / image.shape[0]), height),
+                          interpolation=cv2.INTER_AREA)
+    return np.concatenate([scaled(left_rgb), scaled(right_rgb)], axis=1)
+
+
+def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBackend, recognizer: GraspRecognizer,
+                       out_dir: Path, shield=None, timing=None, scenario_name: str = "hydroelastic") -> dict:
+    """The handover to the hand in ``photo`` (module docstring); returns the summary (also in
+    ``out_dir/summary.json``); PhotoRefused where the photo gets no handover."""
+    started = time.perf_counter()
+    report, annotated = recognize_image(Path(photo), detector, recognizer)
+    result = report.result
+    if not result["found"]:
+        raise PhotoRefused(f"no hand in {photo}: {result['error']}", bad_input=report.status == DetectionStatus.BAD_IMAGE.value)
+    if result["topology"] is None:
+        top = max(result["probabilities"].items(), key=lambda item: item[1], default=("-", 0.0))
+        raise PhotoRefused(f"the grasp in {photo} is uncertain (most likely {top[0]} at p = {top[1]:.2f}"
+                           f"{'' if result['uncertain'] else ': ' + str(result['error'])}): no handover")
+    notes = [f"a {result['handedness']} hand, mirrored into a right hand for the receiver"] \
+        if result["handedness"] == "left" else []
+    keypoints = mirror_to_right_hand(np.asarray(result["keypoints_camera"]), result["handedness"])
+    posed = retarget_to_schunk(keypoints)
+    topology = result["topology"]
+    scenario = with_handover_camera(LoadScenario(scenario_name=scenario_name).replace(
+        topology=topology, schunk_posture=[float(q) for q in posed.q]), CAMERA)
+    meshcat = Meshcat()
+    station = MakeHandoverStation(scenario, meshcat)
+    frame_meshcat(meshcat, scenario)
+    camera = station.GetOutputPort(f"{CAMERA}.rgb_image")
+    end_frame: list[np.ndarray] = []
+
+    def keep_the_end(station_context, final: bool) -> None:
+        if final:
+            image = camera.Eval(station_context)
+            end_frame.append(np.array(image.data, dtype=np.uint8).reshape(image.height(), image.width(), -1)[..., :3])
+
+    outcome = run_policy_handover(station, policy, closed_posture_from(posed.q, topology), shield, timing,
+                                  meshcat=meshcat, observer=keep_the_end)
+    out_dir = Path(out_dir)
+    meshcat.PublishRecording()
+    write_text_atomic(out_dir / "handover.html", meshcat.StaticHtml())
+    ok, png = cv2.imencode(".png", cv2.cvtColor(side_by_side(annotated, end_frame[0]), cv2.COLOR_RGB2BGR))
+    write_bytes_atomic(out_dir / "photo_and_receiver.png", png.tobytes())
+    summary = {"photo": str(photo), "photo_topology": topology, "probabilities": result["probabilities"],
+               "handedness": result["handedness"], "schunk_posture": [float(q) for q in posed.q],
+               "fingertip_residual_mm": [1000 * float(r) for r in posed.fingertip_residual_m],
+               "retarget_scale": float(posed.scale), **outcome.as_dict(), "notes": notes + outcome.notes,
+               "recording": "handover.html", "picture": "photo_and_receiver.png",
+               "wall_time_s": time.perf_counter() - started}
+    write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))
+    return summary
