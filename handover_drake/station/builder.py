@@ -67,6 +67,7 @@ from handover_drake.assets import add_package, model_url
 from handover_drake.hand.schunk import SCHUNK_ACTUATED_JOINTS, schunk_joint_angles
 from handover_drake.hand.schunk_postures import template_postures
 from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.station.contacts import count_contacts_between
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE, object_hold_pose
 from handover_drake.station.robots import (
     AR10_ACTUATED_JOINTS,
@@ -387,6 +388,15 @@ class HandoverStation(Diagram):
         """The receiver's 21 hand keypoints (21, 3) in world, from the ``schunk.keypoints``
         port in ``station_context``."""
         return self.GetOutputPort("schunk.keypoints").Eval(station_context).reshape(21, 3)
+
+    def receiver_contacts(self, station_context) -> int:
+        """Contact points between the receiver's hand and the robot or the object now
+        (``contacts.count_contacts_between`` on the plant's contact results)."""
+        plant, handles = self.plant(), self.handles
+        plant_context = self.GetSubsystemContext(plant, station_context)
+        return count_contacts_between(plant, plant.EvalSceneGraphInspector(plant_context),
+                                      plant.get_contact_results_output_port().Eval(plant_context),
+                                      [handles.schunk], [handles.sawyer, handles.ar10, handles.object])
 
     def recognized_topology(self, station_context) -> str:
         """The topology code the station's grasp classifier gives the receiver's hand (its
