@@ -45,6 +45,12 @@ CORRIDOR_RADIUS = 0.01  # the corridor servo's corridor around the approach line
 # overshot (dynamic, hydroelastic, trials 0-11 of each topology: 31 % success; gain 0.5: 50 %).
 SERVO_GAIN = 0.5
 
+# --- The kinematic fidelity (rl.envs.kinematic) ---------------------------------------------
+# The share of the way to its commanded pose the kinematic arm covers per step, matched to the
+# dynamic fidelity's step response (constant full-speed action: 5.1, 12.9, 22.1, 31.1, 41.1 mm
+# after 1..5 steps there, 5, 12.5, 21.3, 30.6, 40.3 mm with 0.5).
+KINEMATIC_ARM_RESPONSE = 0.5
+
 # --- Targets (grasp.target_refinement) --------------------------------------------------------
 # Where the closing hand holds the object better than at eq. 1's point, by the closing check
 # (benchmarks/closing_tolerance.py --seed 500, receivers 500-523 of each topology): rc 12 of 12

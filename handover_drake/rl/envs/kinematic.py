@@ -6,9 +6,8 @@ with the held object's frame; two iterations with the Jacobian of the first) mov
 joints toward it, clipped to the joint limits, and the object follows the flange rigidly
 (it is held). The arm covers the
 fraction ``response`` of the way from the current to the desired pose in one step: a
-first-order lag, which with the default 0.5 reproduces the dynamic fidelity's step
-response (constant full-speed action: 5.1, 12.9, 22.1, 31.1, 41.1 mm after 1..5 steps
-there, 5, 12.5, 21.3, 30.6, 40.3 mm here); ``response=1`` tracks exactly. The station's plant
+first-order lag, which with the default (``tuning.KINEMATIC_ARM_RESPONSE``) reproduces
+the dynamic fidelity's step response; ``response=1`` tracks exactly. The station's plant
 context is then set to those positions (the receiver's posture set once at reset)
 and the contact points between the human hand and the robot or the object are the
 penetrating point pairs of ``QueryObject.ComputePointPairPenetration``; the station's
@@ -39,11 +38,12 @@ from handover_drake.station.contacts import (
     query_only_pairs_between,
 )
 from handover_drake.station.receiver_target import receiver_target
+from handover_drake.tuning import KINEMATIC_ARM_RESPONSE
 
 IK_DAMPING = 1e-3
 _IK_DAMPING_MATRIX = IK_DAMPING * np.eye(6)
 _FRAME_ORIGIN = np.zeros(3)  # the point of the held frame whose velocity the IK's Jacobian gives
-DEFAULT_RESPONSE = 0.5  # the dynamic fidelity's step response (module docstring)
+DEFAULT_RESPONSE = KINEMATIC_ARM_RESPONSE
 IK_ITERATIONS = 2
 START_IK_ITERATIONS = 80  # at most, to reach a curriculum start pose from the neutral arm (7 or so suffice)
 IK_TOLERANCE = 1e-10  # m, rad: the iterations stop once the pose error's norm is below it
