@@ -8,7 +8,10 @@
   there is one), 2D error in pixels where ``annotations/derived/*.json`` has ``kp2d_px``
   (visible joints only), 3D error where it has camera-frame 3D keypoints (with its
   intrinsics): wrist-relative (hand shape) and absolute (shape + distance estimate).
-  Also the detection rate of plain MediaPipe (no retries), for comparison.
+  Also the detection rate of plain MediaPipe (no retries), for comparison, and where the
+  image -> pose time goes on the hands the first attempt finds: one plain attempt
+  (MediaPipe's palm detector and full landmark model, then lifting to the camera frame)
+  against the lite landmark model, the grasp classifier and the object pose rule.
 - Ground truth: latency of the kinematic backend on the Schunk hand.
 - Rendered (simulated camera): keypoint error vs kinematics on ``--renders`` held-out
   station renders, latency per image, grasp-classifier accuracy on them vs on kinematics.
@@ -92,6 +95,7 @@ def benchmark_mediapipe(photos: Path, repeats: int) -> dict:
         return {}
     try:
         detector, plain = MediaPipeHandDetector(), MediaPipeHandDetector(ATTEMPTS[:1])
+        lite = MediaPipeHandDetector(tuple(a for a in ATTEMPTS if a.name == "lite"))
     except MediaPipeUnavailableError as exc:
         print(f"mediapipe: skipped ({exc})")
         return {}
@@ -102,6 +106,7 @@ def benchmark_mediapipe(photos: Path, repeats: int) -> dict:
         print(f"(no grasp classifier, so no image-to-pose time: {exc})")
     detector.detect(load_rgb(images[0]).rgb)  # build the graphs outside the timings
     rows, err2d, err3d_rel, err3d_abs, det_ms, pose_ms = [], [], [], [], [], []
+    parts_ms: dict[str, list[float]] = {"plain detect": [], "lite detect": [], "classify": [], "pose rule": []}
     for path in images:
         stem = path.stem
         ann = _annotation(photos, stem)
@@ -118,9 +123,11 @@ def benchmark_mediapipe(photos: Path, repeats: int) -> dict:
                 d = detector.detect(rgb, intrinsics=intrinsics)
                 return grasp.recognize(mirror_to_right_hand(d.keypoints_C, d.handedness))
 
-            (code, probabilities, _), seconds = timed(image_to_pose, repeats)
+            (code, probabilities, _, _), seconds = timed(image_to_pose, repeats)
             pose_ms.append(1000 * seconds)
-            row.update(topology=code, p=probabilities[code], pose_ms=1000 * seconds)
+            row.update(topology=code or "uncertain", p=max(probabilities.values()), pose_ms=1000 * seconds)
+            if detection.attempt == "plain":
+                _time_parts(parts_ms, rgb, intrinsics, plain, lite, grasp, detection, repeats)
         if detection.found and "kp2d_px" in ann:
             valid = _valid_joints(ann)
             e = np.linalg.norm(detection.keypoints_px - np.array(ann["kp2d_px"]), axis=1)[valid]
@@ -136,8 +143,8 @@ def benchmark_mediapipe(photos: Path, repeats: int) -> dict:
             err3d_rel.extend(rel)
             err3d_abs.extend(absolute)
         rows.append(row)
-    detector.close()
-    plain.close()
+    for d in (detector, plain, lite):
+        d.close()
     _print_mediapipe_table(rows)
     found = sum(r["found"] for r in rows)
     found_ms = [r["ms"] for r in rows if r["found"] and r["attempt"] == "plain"]
@@ -158,7 +165,26 @@ def benchmark_mediapipe(photos: Path, repeats: int) -> dict:
           f"(median {summary['err2d_px_median']:.1f}) over {len(err2d)} joints; 3D wrist-relative "
           f"{summary['err3d_rel_mm_mean']:.0f} mm, absolute {summary['err3d_abs_mm_mean']:.0f} mm "
           f"over {len(err3d_rel)} joints")
+    if parts_ms["plain detect"]:
+        summary.update({f"{k.replace(' ', '_')}_ms_median": float(np.median(v)) for k, v in parts_ms.items()})
+        hits = len(parts_ms["plain detect"])
+        print(f"where image->pose goes (medians over the {hits} first-attempt hits): "
+              + ", ".join(f"{k} {np.median(v):.1f} ms" for k, v in parts_ms.items())
+              + " (lite: the same palm detector, the smaller landmark model)")
     return summary
+
+
+def _time_parts(parts_ms: dict, rgb, intrinsics, plain, lite, grasp, detection, repeats: int) -> None:
+    """Median times of the image -> pose steps on one photo (see the module docstring)."""
+    from handover_drake.grasp.pose_estimation import estimate_object_pose
+    from handover_drake.perception.lifting import mirror_to_right_hand
+
+    right = mirror_to_right_hand(detection.keypoints_C, detection.handedness)
+    parts_ms["plain detect"].append(1000 * timed(lambda: plain.detect(rgb, intrinsics=intrinsics), repeats)[1])
+    parts_ms["lite detect"].append(1000 * timed(lambda: lite.detect(rgb, intrinsics=intrinsics), repeats)[1])
+    parts_ms["classify"].append(1000 * timed(lambda: grasp.classify(right[None]), repeats)[1])
+    code = grasp.topologies[int(np.argmax(grasp.classify(right[None])[1][0]))]
+    parts_ms["pose rule"].append(1000 * timed(lambda: estimate_object_pose(right, code), repeats)[1])
 
 
 def _print_mediapipe_table(rows: list[dict]) -> None:
@@ -321,6 +347,10 @@ def main(argv: list[str] | None = None) -> int:
                      f"plain {results['found_plain']}/{results['photos']}")
         parts.append(f"image->pose {results['pose_ms_median']:.1f} ms median on 1 core (target <= 50)")
         parts.append(f"detect {results['detect_ms_median']:.1f} ms")
+        if "plain_detect_ms_median" in results:
+            parts.append(f"of which one plain attempt (graph + lifting) {results['plain_detect_ms_median']:.1f} ms (lite "
+                         f"{results['lite_detect_ms_median']:.1f}), classify {results['classify_ms_median']:.2f} ms, "
+                         f"pose rule {results['pose_rule_ms_median']:.2f} ms")
         parts.append(f"2D err {results['err2d_px_mean']:.1f} px")
         parts.append(f"3D wrist-rel err {results['err3d_rel_mm_mean']:.0f} mm")
     if "rendered_err_mm_mean" in results:

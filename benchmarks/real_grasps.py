@@ -1,30 +1,34 @@
 """Grasp recognition on real photos: ``../shared/real_grasps`` (62 labelled, 22 of them ``../shared/real_hands``).
 
     .venv-vision/bin/python benchmarks/real_grasps.py [--shared ../shared] [--out out/real_grasps]
-        [--keypoints-cache FILE] [--model PATH] [--threshold P]
+        [--keypoints-cache FILE] [--model PATH | --loso] [--before OLD.pt] [--threshold P]
 
 Each photo of ``real_grasps/labels.json`` goes through the recogniser's own path
 (``grasp.recognition.recognize_image``: MediaPipe, 60° field of view), left hands are
-mirrored, and ``predict_fn`` (default: the shipped classifier, or ``--model``) gives the
-six topology probabilities. The keypoints are cached (``--keypoints-cache``, default
+mirrored, and a predict_fn gives the six calibrated topology probabilities and the
+"uncertain" answer: by default the shipped classifier (or ``--model``), which must never
+have seen these photos (refused otherwise); with ``--loso``, leave-one-source-out
+(``grasp.training.real_training.leave_one_source_out``): each source's hands scored by
+the synthetic model tuned and calibrated on the other sources only. ``--before`` also
+scores an older model as is and prints the before/after table of the targets. The keypoints are cached (``--keypoints-cache``, default
 ``<out>/keypoints.npz``) and detected again only when the image list changes, so
 MediaPipe (the ``[vision]`` extra) is needed only then; scoring another classifier
 reuses them.
 
 Scored: hands found (overall, per label); top-1 accuracy on found hands with a grasp
 label (label != none), strict and with the labellers' second choice (``alt``) counting
-half, over all labels and over the sure ones (confidence medium/high); per-source
-accuracy; the confusion matrix (rows true label incl. none, columns predicted and "no
-hand"); calibration (10-bin reliability diagram of top-1 probability vs accuracy,
-expected calibration error); the abstention trade-off (abstain when the top probability
+half, over all labels and over the sure ones (confidence medium/high), and on the sure
+ones the classifier answered (not uncertain); how many grasp and ``none`` hands it
+called uncertain; per-source accuracy; the confusion matrix (rows true label incl.
+none, columns predicted, "uncertain" and "no hand"); calibration (10-bin reliability
+diagram of top-1 probability vs accuracy, expected calibration error); the abstention trade-off (abstain when the top probability
 is below t, t = 0.30..0.99: share of found grasp hands answered, accuracy on those, share
 of found ``none`` hands abstained); the mean top probability on wrong answers and on
 ``none`` hands. Writes ``results.json`` (atomically) and three PNGs into ``--out``;
 the last printed line is a one-line summary.
 
-The photos stay in ``../shared`` (their licences): nothing here copies them. The shipped
-classifier never saw them; a model fitted on them must be scored leave-one-source-out
-(``../shared/real_grasps/README.md``), e.g. by calling :func:`score` per held-out source.
+The photos stay in ``../shared`` (their licences): nothing here copies them. A model
+fitted on them is only scored leave-one-source-out (``../shared/real_grasps/README.md``).
 """
 
 from __future__ import annotations
@@ -47,14 +51,26 @@ DEFAULT_SHARED = REPO.parent / "shared"
 THRESHOLDS = np.round(np.arange(0.30, 0.995, 0.01), 2)
 PRINTED_THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
 NUM_BINS = 10
-PredictFn = Callable[[np.ndarray], np.ndarray]  # right-hand keypoints (N, 21, 3) -> probabilities (N, 6)
+PredictFn = Callable[[np.ndarray], tuple]  # right-hand keypoints (N, 21, 3) -> (probabilities (N, 6), uncertain (N,))
 
 
-def default_predict_fn(model: Path | None = None) -> PredictFn:
-    """``predict_proba`` of the classifier in ``model`` (default: the shipped one)."""
+def classifier_predict_fn(model: Path | None = None) -> PredictFn:
+    """The calibrated probabilities and uncertain answers of the classifier in ``model`` (default: the shipped one)."""
     from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
 
-    return GraspClassifier.load(model or DEFAULT_MODEL_PATH).predict_proba
+    classifier = GraspClassifier.load(model or DEFAULT_MODEL_PATH)
+    return lambda keypoints: classifier.classify(keypoints)[1:]
+
+
+def answers_predict_fn(answers: dict[str, tuple[np.ndarray, bool]], real) -> PredictFn:
+    """A predict_fn that looks up precomputed answers ({image: (probabilities, uncertain)}) of ``real``'s hands."""
+    index = {k.tobytes(): image for k, image in zip(np.asarray(real.keypoints, dtype=float), real.images)}
+
+    def predict(keypoints):
+        rows = [answers[index[np.asarray(k, dtype=float).tobytes()]] for k in keypoints]
+        return np.array([p for p, _ in rows]), np.array([u for _, u in rows])
+
+    return predict
 
 
 def _credit(predicted: str, record: GraspPhoto) -> float:
@@ -75,7 +91,7 @@ def score(records: list[GraspPhoto], hands: dict[str, Hand], predict_fn: Predict
     """All metrics (see the module docstring) of ``predict_fn`` on the hands found in ``records``' photos.
 
     A hand the classifier's keypoint validation rejects counts as not found (listed in ``rejected``).
-    ``threshold``: also score abstaining below it (``at_threshold``, an "abstain" column in the confusion).
+    ``predict_fn`` gives (probabilities, uncertain); ``threshold``: also score abstaining below it (``at_threshold``).
     """
     from handover_drake.grasp.validation import validate_keypoints
 
@@ -85,7 +101,7 @@ def score(records: list[GraspPhoto], hands: dict[str, Hand], predict_fn: Predict
         row = {"image": record.image, "source": record.source, "label": record.label, "alt": record.alt,
                "confidence": record.confidence, "found": hand.found, "handedness": hand.handedness,
                "attempt": hand.attempt, "predicted": None, "top_p": None, "probabilities": None,
-               "correct": None, "credit": None}
+               "uncertain": None, "correct": None, "credit": None}
         if hand.found:
             try:
                 keypoints.append(validate_keypoints(hand.right_hand()))
@@ -94,11 +110,12 @@ def score(records: list[GraspPhoto], hands: dict[str, Hand], predict_fn: Predict
                 row["found"] = False
         rows.append(row)
     scored = [(row, record) for row, record in zip(rows, records) if row["found"]]
-    probabilities = (np.asarray(predict_fn(np.array(keypoints)), dtype=float).reshape(-1, len(TOPOLOGIES))
-                     if keypoints else np.zeros((0, len(TOPOLOGIES))))
-    for (row, record), p in zip(scored, probabilities):
+    probabilities, uncertain = (predict_fn(np.array(keypoints)) if keypoints
+                                else (np.zeros((0, len(TOPOLOGIES))), np.zeros(0, bool)))
+    probabilities = np.asarray(probabilities, dtype=float).reshape(-1, len(TOPOLOGIES))
+    for (row, record), p, u in zip(scored, probabilities, np.asarray(uncertain, dtype=bool)):
         predicted = TOPOLOGIES[int(p.argmax())]
-        row.update(predicted=predicted, top_p=float(p.max()),
+        row.update(predicted=predicted, top_p=float(p.max()), uncertain=bool(u),
                    probabilities=dict(zip(TOPOLOGIES, np.round(p, 4).tolist())),
                    correct=float(predicted == record.label), credit=_credit(predicted, record))
     found = [row for row in rows if row["found"]]
@@ -107,12 +124,14 @@ def score(records: list[GraspPhoto], hands: dict[str, Hand], predict_fn: Predict
     return {
         "photos": len(rows), "found": len(found), "rejected": rejected,
         "per_label": {label: _label_counts([r for r in rows if r["label"] == label], label) for label in LABELS},
-        "accuracy": {"all": _accuracy(grasp), "sure": _accuracy([r for r in grasp if r["confidence"] in SURE])},
+        "accuracy": {"all": _accuracy(grasp), "sure": _accuracy([r for r in grasp if r["confidence"] in SURE]),
+                     "sure_answered": _accuracy([r for r in grasp if r["confidence"] in SURE and not r["uncertain"]])},
+        "uncertain": {"grasp": _mean([r["uncertain"] for r in grasp]), "none": _mean([r["uncertain"] for r in none])},
         "per_source": {source: {"photos": sum(r["source"] == source for r in rows),
                                 "found": sum(r["source"] == source for r in found),
                                 **_accuracy([r for r in grasp if r["source"] == source])}
                        for source in sorted({r.source for r in records})},
-        "confusion": confusion(rows, threshold),
+        "confusion": confusion(rows),
         "calibration": calibration(grasp),
         "abstention": [abstention(grasp, none, t) for t in THRESHOLDS],
         "mean_top_p": {"correct": _mean([r["top_p"] for r in grasp if r["correct"]]),
@@ -130,18 +149,12 @@ def _label_counts(rows: list[dict], label: str) -> dict:
             "mean_top_p": _mean([r["top_p"] for r in found])}
 
 
-def confusion(rows: list[dict], threshold: float | None = None) -> dict:
-    """Counts: rows the true labels (``LABELS``), columns the predictions and "no hand"
-    (and "abstain", below ``threshold``)."""
-    columns = [*TOPOLOGIES, "no hand"] + ([] if threshold is None else ["abstain"])
+def confusion(rows: list[dict]) -> dict:
+    """Counts: rows the true labels (``LABELS``), columns the predictions, "uncertain" and "no hand"."""
+    columns = [*TOPOLOGIES, "uncertain", "no hand"]
     matrix = np.zeros((len(LABELS), len(columns)), dtype=int)
     for r in rows:
-        if not r["found"]:
-            column = "no hand"
-        elif threshold is not None and r["top_p"] < threshold:
-            column = "abstain"
-        else:
-            column = r["predicted"]
+        column = "no hand" if not r["found"] else "uncertain" if r["uncertain"] else r["predicted"]
         matrix[LABELS.index(r["label"]), columns.index(column)] += 1
     return {"rows": list(LABELS), "columns": columns, "matrix": matrix.tolist()}
 
@@ -298,14 +311,45 @@ def print_report(metrics: dict) -> None:
 
 
 def summary_line(metrics: dict) -> str:
-    """The one-line summary (at ``--threshold``, or p < 0.5 without one)."""
-    at = metrics["at_threshold"] or next(r for r in metrics["abstention"] if r["threshold"] == 0.5)
+    """The one-line summary of the targets' figures."""
     acc = metrics["accuracy"]
-    grasp_photos = sum(m["photos"] for label, m in metrics["per_label"].items() if label != "none")
-    return (f"real_grasps: found {metrics['found']}/{metrics['photos']}, accuracy {_pct(acc['all']['strict'])} "
-            f"of {acc['all']['n']} found grasp hands of {grasp_photos} (alt half {_pct(acc['all']['alt_half'])}, "
-            f"sure labels {_pct(acc['sure']['strict'])}), ECE {_num(metrics['calibration']['ece'])}, "
-            f"none->uncertain {_pct(at['none_abstained'])} at p<{at['threshold']:g}")
+    unc = metrics["uncertain"]
+    return (f"real_grasps ({metrics['model']}): found {metrics['found']}/{metrics['photos']}, accuracy "
+            f"{_pct(acc['all']['strict'])} of {acc['all']['n']} found grasp hands (alt half "
+            f"{_pct(acc['all']['alt_half'])}), sure labels {_pct(acc['sure']['strict'])} (target 85%; answered "
+            f"{_pct(acc['sure_answered']['strict'])} of {acc['sure_answered']['n']}), none->uncertain "
+            f"{_pct(unc['none'])} (target 80%), grasp->uncertain {_pct(unc['grasp'])} (target <= 10%), ECE "
+            f"{_num(metrics['calibration']['ece'])} (target 0.05)")
+
+
+def print_comparison(runs: dict[str, dict]) -> None:
+    """The targets' figures of several runs side by side."""
+    rows = [("sure labels, accuracy (>= 85%)", lambda m: _pct(m["accuracy"]["sure"]["strict"])),
+            ("all grasp labels, accuracy", lambda m: _pct(m["accuracy"]["all"]["strict"])),
+            ("all grasp labels, alt half", lambda m: _pct(m["accuracy"]["all"]["alt_half"])),
+            ("sure labels answered, accuracy", lambda m: _pct(m["accuracy"]["sure_answered"]["strict"])),
+            ("none -> uncertain (>= 80%)", lambda m: _pct(m["uncertain"]["none"])),
+            ("grasp -> uncertain (<= 10%)", lambda m: _pct(m["uncertain"]["grasp"])),
+            ("ECE (<= 0.05)", lambda m: _num(m["calibration"]["ece"])),
+            ("mean top p, grasp hands", lambda m: _num(np.mean([r["top_p"] for r in m["per_photo"]
+                                                                if r["found"] and r["label"] != "none"])))]
+    print_table("targets (real photos; found hands)", ["figure", *runs], [[name, *(f(m) for m in runs.values())]
+                                                                          for name, f in rows])
+
+
+def loso_answers(records: list[GraspPhoto], hands: dict[str, Hand]) -> PredictFn:
+    """Leave-one-source-out answers of the synthetic model tuned on the other sources (see the module doc)."""
+    from handover_drake.grasp.classifier import GraspClassifier
+    from handover_drake.grasp.training.real_training import leave_one_source_out, real_hands_from_photos
+    from handover_drake.grasp.training.train import synthetic_replay, train_synthetic_model
+
+    shipped = GraspClassifier.load_default()
+    if "real_hands" in shipped.metadata:  # tuned on the photos: rebuild the synthetic model it started from
+        base, replay = train_synthetic_model(progress=False)
+    else:
+        base, replay = shipped, synthetic_replay()
+    real = real_hands_from_photos(records, hands)
+    return answers_predict_fn(leave_one_source_out(base, real, replay)["answers"], real)
 
 
 def add_data_arguments(parser: argparse.ArgumentParser) -> None:
@@ -323,30 +367,54 @@ def load_hands(args: argparse.Namespace) -> tuple[list[GraspPhoto], dict[str, Ha
     return records, detect_keypoints(records, args.keypoints_cache or args.out / "keypoints.npz")
 
 
+def _held_out_predict_fn(model: Path | None) -> PredictFn:
+    from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
+
+    path = model or DEFAULT_MODEL_PATH
+    if "real_hands" in GraspClassifier.load(path).metadata:
+        raise ValueError(f"{path} was tuned on real photos: scoring it on them is no held-out figure; use --loso")
+    return classifier_predict_fn(path)
+
+
+def run(records, hands, predict_fn: PredictFn, name: str, args) -> dict:
+    metrics = score(records, hands, predict_fn, args.threshold)
+    metrics.update(model=name, shared=str(args.shared))
+    return metrics
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_data_arguments(parser)
     parser.add_argument("--model", type=Path, default=None,
-                        help="grasp classifier weights (default: the shipped model)")
-    parser.add_argument("--threshold", type=float, default=None, help="abstain when the top probability is below P")
+                        help="grasp classifier weights (default: the shipped model); never fitted on these photos")
+    parser.add_argument("--loso", action="store_true", help="leave-one-source-out tuning on the real photos")
+    parser.add_argument("--before", type=Path, default=None, help="also score this older model, as is")
+    parser.add_argument("--threshold", type=float, default=None,
+                        help="also tabulate abstaining when the top probability is below P")
     args = parser.parse_args(argv)
     if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
         parser.error(f"--threshold must be in [0, 1], got {args.threshold}")
+    if args.loso and args.model:
+        parser.error("--loso tunes the synthetic model itself; it takes no --model")
     try:
         records, hands = load_hands(args)
-        predict_fn = default_predict_fn(args.model)
+        runs = {}
+        if args.before:
+            runs["before"] = run(records, hands, classifier_predict_fn(args.before), f"before: {args.before}", args)
+        predict_fn = loso_answers(records, hands) if args.loso else _held_out_predict_fn(args.model)
     except (SetupError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    metrics = score(records, hands, predict_fn, args.threshold)
-    model = str(args.model or "shipped model")
-    metrics.update(model=model, shared=str(args.shared))
-    title = f"{len(records)} real photos, {model}"
+    name = "leave-one-source-out" if args.loso else str(args.model or "shipped model")
+    metrics = runs["after"] = run(records, hands, predict_fn, name, args)
+    title = f"{len(records)} real photos, {name}"
     figures = [plot_confusion(metrics, args.out / "confusion.png", title),
                plot_reliability(metrics, args.out / "reliability.png", title),
                plot_abstention(metrics, args.out / "abstention.png", title)]
-    write_text_atomic(args.out / "results.json", json.dumps(metrics, indent=1) + "\n")
+    write_text_atomic(args.out / "results.json", json.dumps(runs, indent=1) + "\n")
     print_report(metrics)
+    if len(runs) > 1:
+        print_comparison({m["model"]: m for m in runs.values()})
     print(f"\nwrote {args.out / 'results.json'}, " + ", ".join(map(str, figures)))
     print(summary_line(metrics))
     return 0

@@ -6,8 +6,8 @@
 Real: the hands MediaPipe finds on ``../shared/real_grasps`` (the keypoints cache of
 ``real_grasps.py``, detected again only when missing), mirrored to right hands, grouped
 by label (``none`` included). Synthetic: the human part of the shipped model's training
-set (``grasp.training.train.default_model_data``: 3,000 grasps of 50 persons, with its
-observation noise and dropout), grouped by topology. One function computes the features
+set (``grasp.training.train.default_model_data``: 6,000 grasps of 400 persons, half of
+them seen through the MediaPipe-like observation model), grouped by topology. One function computes the features
 of both (angles in degrees, in the palm frame of ``grasp.preprocessing``):
 
 - flexion of each finger at the MCP (the proximal phalanx's angle out of the palm plane),
@@ -111,9 +111,9 @@ def synthetic_training_grasps() -> tuple[np.ndarray, np.ndarray]:
     """The human grasps of the shipped model's training set: keypoints (N, 21, 3), topology indices (N,)."""
     from handover_drake.grasp.training.train import default_model_data
 
-    keypoints, labels, config = default_model_data()
-    human = config.n_per_class * len(TOPOLOGIES)  # the human grasps come first, then the Schunk variants
-    return keypoints[:human], labels[:human]
+    keypoints, targets, config = default_model_data()
+    human = config.n_per_class * len(TOPOLOGIES)  # the human grasps come first, then Schunk variants and gestures
+    return keypoints[:human], targets[:human].argmax(axis=1)
 
 
 def _stats(values: np.ndarray) -> dict:

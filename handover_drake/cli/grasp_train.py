@@ -18,7 +18,9 @@ from handover_drake.grasp.training.train import (
 )
 
 EPILOG = """Time on 2 CPU cores: the default protocol (paper split + leave-individuals-out) a few
-minutes, --test a few seconds, --default-model (the shipped weights) about a minute."""
+minutes, --test a few seconds, --default-model (the shipped weights) about 3 minutes, with
+--real ../shared/real_grasps about 2 more (reading the keypoints cache out/real_grasps/keypoints.npz,
+or running MediaPipe, the [vision] extra, to write it)."""
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -39,10 +41,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--test", action="store_true", help="short run: 20 epochs, 30 poses per topology")
     parser.add_argument("--default-model", action="store_true",
                         help=f"retrain the shipped model into {DEFAULT_MODEL_PATH}")
+    parser.add_argument("--real", type=Path, default=None,
+                        help="with --default-model: also tune on the labelled real photos of this folder "
+                             "(../shared/real_grasps; calibrated by cross-validation over its sources)")
     args = parser.parse_args(argv)
+    if args.real is not None and not args.default_model:
+        parser.error("--real needs --default-model")
     if args.default_model:
-        classifier = train_default_model(args.seed)
-        print(f"wrote {classifier.save(DEFAULT_MODEL_PATH)}")
+        classifier = train_default_model(args.seed, real_folder=args.real)
+        c = classifier.calibration
+        print(f"wrote {classifier.save(DEFAULT_MODEL_PATH)} (temperature {c.temperature:.2f}, uncertain below "
+              f"p {c.threshold:.2f} or beyond distance {c.distance_threshold:.1f})")
         return
     config = TrainConfig(epochs=20 if args.test else args.epochs, batch_size=args.batch_size,
                          learning_rate=args.lr, seed=args.seed, preprocessing=args.preprocessing,

@@ -1,26 +1,22 @@
-"""Tuning a trained grasp classifier on a few labelled grasps, without retraining from scratch.
+"""Tuning a trained grasp MLP on new labelled grasps, without retraining from scratch.
 
 :func:`fine_tune` continues training a copy of the MLP on new grasps (hard labels, or
 soft targets such as the uniform distribution for a hand that holds no grasp) mixed
 with *replay* grasps of the data it was trained on, so it learns the new ones without
-forgetting the others; the input standardisation stays as trained. :func:`adapt` is
-the one-person case behind ``GraspClassifier.adapt``: the person's k grasps per
-topology, replayed synthetic grasps of other persons (``replay_grasps``), the
-classifier's calibration kept.
+forgetting the others; the input standardisation stays as trained. It tunes the
+synthetic model on real photos (``training.real_training``); one person's few grasps
+go through ``grasp.person`` instead (fine-tuning on k = 1-5 grasps per topology gained
+less on the person and lost more on the others).
 """
 
 from __future__ import annotations
 
 import copy
-from functools import lru_cache
 
 import numpy as np
 import torch
 
-from handover_drake.grasp.preprocessing import preprocess
 from handover_drake.hand.topologies import TOPOLOGIES
-
-REPLAY_SEED = 7000
 
 
 def one_hot(labels: np.ndarray) -> np.ndarray:
@@ -46,9 +42,10 @@ def topology_indices(labels) -> np.ndarray:
 
 def fine_tune(model, features: np.ndarray, targets: np.ndarray, replay_features: np.ndarray,
               replay_targets: np.ndarray, *, steps: int = 300, batch_size: int = 64, new_share: float = 0.5,
-              learning_rate: float = 3e-4, seed: int = 0):
+              learning_rate: float = 3e-4, head_only: bool = False, seed: int = 0):
     """A copy of ``model`` trained ``steps`` Adam steps on soft-target cross-entropy; each batch holds
-    ``new_share`` new grasps (drawn with replacement) and the rest replay grasps."""
+    ``new_share`` new grasps (drawn with replacement) and the rest replay grasps. ``head_only``: only
+    the last two layers (256 -> 32 -> 6) change."""
     if len(features) == 0:
         raise ValueError("no grasps to tune on")
     if len(features) != len(targets) or len(replay_features) != len(replay_targets):
@@ -56,7 +53,7 @@ def fine_tune(model, features: np.ndarray, targets: np.ndarray, replay_features:
                          f"replay {len(replay_features)} vs {len(replay_targets)}")
     generator = torch.Generator().manual_seed(seed)
     tuned = copy.deepcopy(model).train()
-    optimiser = torch.optim.Adam(tuned.parameters(), lr=learning_rate)
+    optimiser = torch.optim.Adam((tuned.layers[-3:] if head_only else tuned).parameters(), lr=learning_rate)
     x_new, t_new = (torch.as_tensor(np.asarray(a, dtype=np.float32)) for a in (features, targets))
     x_old, t_old = (torch.as_tensor(np.asarray(a, dtype=np.float32)) for a in (replay_features, replay_targets))
     n_new = max(1, round(new_share * batch_size)) if len(x_old) else batch_size
@@ -71,31 +68,3 @@ def fine_tune(model, features: np.ndarray, targets: np.ndarray, replay_features:
         loss.backward()
         optimiser.step()
     return tuned.eval()
-
-
-@lru_cache(maxsize=2)
-def replay_grasps(n_per_class: int = 100, seed: int = REPLAY_SEED) -> tuple[np.ndarray, np.ndarray]:
-    """Synthetic grasps of other persons (keypoints (N, 21, 3), indices (N,)), as the shipped model saw."""
-    from handover_drake.grasp.training.dataset import make_dataset
-
-    data = make_dataset(n_per_class, max(1, n_per_class // 5), seed, observe=True)
-    return data.keypoints, data.labels
-
-
-def adapt(classifier, keypoints, labels, *, steps: int = 150, learning_rate: float = 3e-4,
-          replay_per_class: int = 100, seed: int = 0):
-    """A new classifier tuned to one person's labelled grasps (keypoints (N, 21, 3), labels (N,) codes or
-    indices); the original is left unchanged."""
-    from handover_drake.grasp.classifier import GraspClassifier
-
-    features = preprocess(keypoints, classifier.preprocessing)
-    indices = topology_indices(labels)
-    if len(indices) != len(features):
-        raise ValueError(f"{len(features)} grasps but {len(indices)} labels")
-    replay_keypoints, replay_labels = replay_grasps(replay_per_class)
-    model = fine_tune(classifier.model, features, one_hot(indices),
-                      preprocess(replay_keypoints, classifier.preprocessing), one_hot(replay_labels),
-                      steps=steps, learning_rate=learning_rate, seed=seed)
-    counts = {code: int(np.sum(indices == i)) for i, code in enumerate(TOPOLOGIES)}
-    return GraspClassifier(model, classifier.preprocessing, {**classifier.metadata, "adapted_on": counts},
-                           classifier.calibration)

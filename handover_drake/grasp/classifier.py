@@ -5,7 +5,8 @@ output layer is applied by :meth:`GraspMLP.probabilities` and
 :meth:`GraspClassifier.predict_proba`.
 
 :meth:`GraspClassifier.classify` adds the "uncertain" answer and calibrated probabilities
-(``grasp.calibration``); :meth:`GraspClassifier.adapt` tunes a copy to one person.
+(``grasp.calibration``); :meth:`GraspClassifier.adapt` gives a classifier for one person
+(``grasp.person``).
 
 A saved model is a ``torch.save`` dict: ``state_dict``, ``metadata`` (``preprocessing``,
 ``topologies``, ``layer_sizes``, ``calibration`` and whatever the trainer adds, e.g. data
@@ -24,7 +25,9 @@ import torch
 from torch import nn
 
 from handover_drake.files import write_atomic_with
+from handover_drake.grasp.adaptation import topology_indices
 from handover_drake.grasp.calibration import Calibration
+from handover_drake.grasp.person import ADAPT_STRENGTH, PersonPrototypes, replay_grasps
 from handover_drake.grasp.preprocessing import (
     DEFAULT_PREPROCESSING,
     PREPROCESSINGS,
@@ -87,7 +90,8 @@ class GraspClassifier:
     """
 
     def __init__(self, model: GraspMLP, preprocessing: str = DEFAULT_PREPROCESSING,
-                 metadata: dict | None = None, calibration: Calibration | None = None):
+                 metadata: dict | None = None, calibration: Calibration | None = None,
+                 person: PersonPrototypes | None = None):
         if preprocessing not in PREPROCESSINGS:
             raise ValueError(f"unknown preprocessing {preprocessing!r}; expected one of {PREPROCESSINGS}")
         self.model = model.eval()
@@ -96,17 +100,24 @@ class GraspClassifier:
         if calibration is None:
             calibration = Calibration.from_dict(self.metadata.get("calibration"))
         self.calibration = calibration
+        self.person = person if person is not None else PersonPrototypes.from_dict(self.metadata.get("person"))
         self.metadata.update(preprocessing=preprocessing, topologies=list(TOPOLOGIES), layer_sizes=list(LAYER_SIZES),
                              calibration=calibration.to_dict())
+        if self.person is not None:
+            self.metadata["person"] = self.person.to_dict()
 
     def features(self, keypoints) -> torch.Tensor:
         return torch.from_numpy(preprocess(keypoints, self.preprocessing))
 
     def hidden_and_logits(self, keypoints) -> tuple[np.ndarray, np.ndarray]:
-        """(last hidden layer (N, 32), logits (N, 6)) of the keypoints, before calibration."""
+        """(last hidden layer (N, 32), logits (N, 6)) of the keypoints, before calibration (with an
+        adapted classifier's pull towards the person's prototypes)."""
         with torch.inference_mode():
             hidden, logits = self.model.hidden_and_logits(self.features(keypoints))
-        return hidden.numpy().astype(float), logits.numpy().astype(float)
+        hidden, logits = hidden.numpy().astype(float), logits.numpy().astype(float)
+        if self.person is not None:
+            logits = logits + self.person.logit_offset(hidden, self.calibration.temperature)
+        return hidden, logits
 
     def predict_proba(self, keypoints) -> np.ndarray:
         """Calibrated class probabilities (N, 6)."""
@@ -122,14 +133,29 @@ class GraspClassifier:
         return codes, probabilities, uncertain
 
     def with_calibration(self, calibration: Calibration) -> "GraspClassifier":
-        """The same network with another calibration."""
-        return GraspClassifier(self.model, self.preprocessing, self.metadata, calibration)
+        """The same network (and person) with another calibration."""
+        return GraspClassifier(self.model, self.preprocessing, self.metadata, calibration, self.person)
 
-    def adapt(self, keypoints, labels, **options) -> "GraspClassifier":
-        """A copy tuned to one person's labelled grasps (``grasp.adaptation.adapt``; codes or indices)."""
-        from handover_drake.grasp.adaptation import adapt
+    def without_person(self) -> "GraspClassifier":
+        """The classifier before any adaptation to a person."""
+        metadata = {k: v for k, v in self.metadata.items() if k not in ("person", "adapted_on")}
+        return GraspClassifier(self.model, self.preprocessing, metadata, self.calibration)
 
-        return adapt(self, keypoints, labels, **options)
+    def adapt(self, keypoints, labels, strength: float = ADAPT_STRENGTH) -> "GraspClassifier":
+        """A classifier for one person from their labelled grasps (keypoints (N, 21, 3), labels (N,) codes
+        or indices; a few per topology): ``grasp.person.PersonPrototypes``, the network not retrained.
+        This classifier is left unchanged; an earlier adaptation is replaced, not added to."""
+        indices = topology_indices(labels)
+        base = self.without_person()
+        hidden, _ = base.hidden_and_logits(keypoints)
+        if len(indices) != len(hidden):
+            raise ValueError(f"{len(hidden)} grasps but {len(indices)} labels")
+        reference_keypoints, reference_labels = replay_grasps()
+        person = PersonPrototypes.fit(hidden, indices, base.hidden_and_logits(reference_keypoints)[0],
+                                      reference_labels, strength)
+        counts = {code: int(np.sum(indices == i)) for i, code in enumerate(TOPOLOGIES)}
+        return GraspClassifier(base.model, base.preprocessing, {**base.metadata, "adapted_on": counts},
+                               base.calibration, person)
 
     def predict_indices(self, keypoints) -> tuple[np.ndarray, np.ndarray]:
         """(topology indices (N,), probabilities (N, 6))."""
@@ -137,7 +163,7 @@ class GraspClassifier:
         return probabilities.argmax(axis=1), probabilities
 
     def predict(self, keypoints) -> tuple[np.ndarray, np.ndarray]:
-        """(topology codes (N,), probabilities (N, 6))."""
+        """(topology codes (N,), probabilities (N, 6)); never uncertain (see ``classify``)."""
         indices, probabilities = self.predict_indices(keypoints)
         return np.array(TOPOLOGIES)[indices], probabilities
 

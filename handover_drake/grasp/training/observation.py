@@ -25,7 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from handover_drake.hand.keypoints import FINGER_CHAINS, FINGERTIPS, KEYPOINT_INDEX, WRIST
+from handover_drake.hand.keypoints import (
+    FINGER_CHAINS,
+    FINGERTIPS,
+    KEYPOINT_INDEX,
+    WRIST,
+)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from handover_drake.grasp.adaptation import fine_tune, one_hot
+from handover_drake.grasp.adaptation import fine_tune
 from handover_drake.grasp.calibration import (
     Calibration,
     FeatureDistance,

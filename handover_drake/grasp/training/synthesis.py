@@ -8,8 +8,8 @@ A grasp is drawn in three layers, each explicit:
    preferred spread (log-normal factor, sd 0.3), a thumb-opposition style (azimuth,
    elevation and roll offsets, sd 7 deg), a personal variant of every topology
    (sd 4 deg on every joint parameter of each grasp), and per topology a tight or a
-   loose grip (:data:`LOOSE_GRIP_SHARE` of them loose: finger flexion times 0.45-0.8,
-   thumb azimuth 10-30 deg less opposed). The loose grip is what MediaPipe shows of
+   loose grip (:data:`LOOSE_GRIP_SHARE` of them loose: finger flexion times 0.6-0.85,
+   thumb azimuth 5-20 deg less opposed). The loose grip is what MediaPipe shows of
    real power grasps (``benchmarks/real_vs_synthetic.py``: real PIP flexion 20-50 deg
    against the tight grips' 67-86, thumb azimuth 25-30 deg lower).
 2. **Grasp** (:data:`GRASP_SPECS`): the object size is drawn in the topology's typical
@@ -84,8 +84,8 @@ MAX_OPENNESS = 0.2
 OPEN_APERTURE_M = 0.015
 DROPOUT_ERROR_M = 0.015
 LOOSE_GRIP_SHARE = 0.5
-LOOSE_FLEXION_RANGE = (0.45, 0.8)
-LOOSE_THUMB_AZIMUTH_DEG = (10.0, 30.0)
+LOOSE_FLEXION_RANGE = (0.6, 0.85)
+LOOSE_THUMB_AZIMUTH_DEG = (5.0, 20.0)
 
 
 @dataclass(frozen=True)

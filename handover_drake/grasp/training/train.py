@@ -209,7 +209,7 @@ def run(config: TrainConfig, *, leave_out: bool = True, progress: bool = False) 
 
 
 def default_model_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, TrainConfig]:
-    """The shipped model's training set and targets (N, 6): 3,000 human grasps of 50 persons,
+    """The shipped model's training set and targets (N, 6): 6,000 human grasps of 400 persons,
     half exact (mild noise and dropout) and half seen through ``observation.MEDIAPIPE_LIKE``;
     600 Schunk WAITING variants (training habits, see ``schunk_data``); 600 gestures
     (``gestures``) with uniform targets."""
@@ -220,7 +220,7 @@ def default_model_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, TrainConf
         schunk_waiting_keypoints,
     )
 
-    config = TrainConfig(epochs=150, seed=seed, n_per_class=500, persons=50, obs_noise_m=0.002, dropout=0.01)
+    config = TrainConfig(epochs=100, seed=seed, n_per_class=1000, persons=400, obs_noise_m=0.002, dropout=0.01)
     half = config.n_per_class // 2
     exact = make_dataset(half, config.persons // 2, config.seed, obs_noise_m=config.obs_noise_m,
                          dropout=config.dropout)
@@ -241,7 +241,10 @@ GESTURE_SEED = 3000
 def train_synthetic_model(seed: int = 0, progress: bool = True) -> tuple[GraspClassifier, "Replay"]:
     """The synthetic model (all of ``default_model_data``, deterministic for a seed), calibrated on
     synthetic validation data, and the replay set for tuning it further."""
-    from handover_drake.grasp.training.real_training import Replay, calibrate_on_synthetic
+    from handover_drake.grasp.training.real_training import (
+        Replay,
+        calibrate_on_synthetic,
+    )
 
     torch.set_num_threads(1)
     keypoints, targets, config = default_model_data(seed)
@@ -253,6 +256,14 @@ def train_synthetic_model(seed: int = 0, progress: bool = True) -> tuple[GraspCl
     return calibrate_on_synthetic(classifier, replay), replay
 
 
+def synthetic_replay(seed: int = 0) -> "Replay":
+    """The replay set of ``train_synthetic_model`` (the same draw from ``default_model_data``), without training."""
+    from handover_drake.grasp.training.real_training import Replay
+
+    keypoints, targets, config = default_model_data(seed)
+    return Replay.from_keypoints(keypoints, targets, config.preprocessing, seed=seed)
+
+
 def train_default_model(seed: int = 0, progress: bool = True, real_folder=None) -> GraspClassifier:
     """The shipped model: the synthetic model, tuned on the labelled real photos of ``real_folder``
     (``grasp.real_photos``; its keypoints cache ``keypoints.npz`` beside ``labels.json`` is reused
@@ -261,7 +272,10 @@ def train_default_model(seed: int = 0, progress: bool = True, real_folder=None) 
     if real_folder is None:
         return classifier
     from handover_drake.grasp.real_photos import detect_keypoints, load_labels
-    from handover_drake.grasp.training.real_training import real_hands_from_photos, train_with_real
+    from handover_drake.grasp.training.real_training import (
+        real_hands_from_photos,
+        train_with_real,
+    )
 
     records = load_labels(Path(real_folder))
     real = real_hands_from_photos(records, detect_keypoints(records, REAL_KEYPOINTS_CACHE))
