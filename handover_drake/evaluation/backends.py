@@ -88,14 +88,22 @@ def import_ray():
     return ray
 
 
-@contextlib.contextmanager
-def open_backend(name: str = "pool", workers: int = 1, address: str | None = None) -> Iterator[Backend]:
-    """The backend ``name`` (module docstring) for the duration of the block; ValueError
-    naming an unknown backend or an address without Ray, ImportError without Ray."""
+def check_backend(name: str, address: str | None = None) -> None:
+    """ValueError naming an unknown backend or an address without Ray; ImportError naming
+    the extra when ``name`` is "ray" and Ray is not installed."""
     if name not in BACKENDS:
         raise ValueError(f"unknown backend {name!r}; expected one of {BACKENDS}")
     if address and name != "ray":
         raise ValueError("--address is the address of a Ray cluster: give it with --backend ray")
+    if name == "ray":
+        import_ray()
+
+
+@contextlib.contextmanager
+def open_backend(name: str = "pool", workers: int = 1, address: str | None = None) -> Iterator[Backend]:
+    """The backend ``name`` (module docstring) for the duration of the block; the errors
+    of ``check_backend``."""
+    check_backend(name, address)
     if name == "ray":
         with _connected_ray(workers, address) as ray:
             yield RayTasks(ray)

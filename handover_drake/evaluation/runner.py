@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 from handover_drake.control.clearance_shield import ClearanceShield
 from handover_drake.control.servos import StraightLineServo
-from handover_drake.evaluation.backends import BACKENDS, import_ray, open_backend
+from handover_drake.evaluation.backends import check_backend, open_backend
 from handover_drake.evaluation.protocol import (
     format_tables,
     make_trial_env,
@@ -95,12 +95,7 @@ class EvaluationSettings:
         if self.rerun and (self.resume or not set(self.rerun) <= set(self.topologies)):
             raise ValueError(f"--rerun {' '.join(self.rerun)}: give topologies among --topologies, without --resume "
                              "(an interrupted rerun goes on with --resume alone)")
-        if self.backend not in BACKENDS:
-            raise ValueError(f"unknown backend {self.backend!r}; expected one of {BACKENDS}")
-        if self.address and self.backend != "ray":
-            raise ValueError("--address is the address of a Ray cluster: give it with --backend ray")
-        if self.backend == "ray":
-            import_ray()  # a missing extra is an error now, not after the recordings
+        check_backend(self.backend, self.address)  # a missing extra is an error now, not after the recordings
         if self.shield_margin is not None:
             ClearanceShield(margin=self.shield_margin)  # a bad margin is an error now, not in every job
         seed_range(self.seed, self.trials)

@@ -6,9 +6,9 @@ x seeds (the training seed), and runs each as a job of ``evaluation.backends`` (
 task with ``backend="ray"``): ``rl.training.train`` in a temporary folder of the worker,
 then a cut-down evaluation of its best model on the validation range (``trials`` per
 topology from seed base 0, in ``fidelity``, without the baseline or recordings). The job
-sends the run's files back (all but checkpoints/ and tb/) with its row; into ``out``:
-``runs/<run>/`` (config.yml, the models and statistics, log.txt, evaluation/results.json,
-and ``row.json`` last), ``sweep.csv`` and ``sweep.json`` (one row per run: run, preset,
+sends the run's files back (all but checkpoints/, tb/ and command.txt) with its row; into
+``out``: ``runs/<run>/`` (config.yml, the models and statistics, log.txt,
+evaluation/results.json, and ``row.json`` last), ``sweep.csv`` and ``sweep.json`` (one row per run: run, preset,
 seed, the grid's keys, success, touching, train minutes) and ``sweep.png`` (success per
 configuration: each seed a dot, the mean with the range over seeds). A run whose
 ``row.json`` is there is not run again.
@@ -30,7 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from handover_drake.evaluation.backends import open_backend
+from handover_drake.evaluation.backends import check_backend, open_backend
 from handover_drake.evaluation.runner import FIDELITIES, EvaluationSettings, evaluate
 from handover_drake.files import write_atomic_with, write_bytes_atomic, write_text_atomic
 from handover_drake.hand.topologies import TOPOLOGIES
@@ -39,7 +39,9 @@ from handover_drake.rl.training import train
 from handover_drake.trials.seeds import VALIDATION_SEED_BASE, seed_range
 
 ROW_FILE = "row.json"  # written last into a run's folder: the run is finished
-NOT_SENT_BACK = ("checkpoints", "tb")  # the parts of a run folder that stay on the worker
+# The parts of a run folder that stay on the worker: its checkpoints, TensorBoard logs and
+# train command line (a sweep run has none: config.yml holds all of it).
+NOT_SENT_BACK = ("checkpoints", "tb", "command.txt")
 TABLE_COLUMNS = ("run", "preset", "seed", "success", "touching", "trials", "train_minutes")
 
 
@@ -72,6 +74,7 @@ class SweepSettings:
         if self.fidelity not in FIDELITIES:
             raise ValueError(f"unknown fidelity {self.fidelity!r}; expected one of {FIDELITIES}")
         seed_range(VALIDATION_SEED_BASE, self.trials)
+        check_backend(self.backend, self.address)
         self.out = Path(self.out)
         self.presets, self.seeds, self.topologies = tuple(self.presets), tuple(self.seeds), tuple(self.topologies)
         self.grid = {key: tuple(values) for key, values in self.grid.items()}
@@ -166,7 +169,7 @@ def train_and_evaluate(run: SweepRun) -> dict:
         log = io.StringIO()
         with contextlib.redirect_stdout(log):
             started = time.perf_counter()
-            train(run.config, run_dir, progress_bar=False, argv=["(sweep run)", run.name])
+            train(run.config, run_dir, progress_bar=False)
             minutes = (time.perf_counter() - started) / 60
             results = evaluate(EvaluationSettings(
                 run_dir=run_dir, trials=run.trials, topologies=run.topologies, seed=VALIDATION_SEED_BASE,
