@@ -4,8 +4,8 @@
 
 1. **Scale and align.** The hand is scaled to the SVH's size by its finger length (the
    mean over index..little of the bone lengths MCP -> PIP -> DIP -> tip, which does not
-   depend on the posture; the SVH's fingers are short for its palm, so a palm-based scale
-   would leave every extended fingertip centimetres beyond the SVH's reach), then rotated
+   depend on the posture; the SVH's fingers are short for its palm, and a palm-based scale
+   puts the extended fingertips of a hand with longer fingers out of its reach), then rotated
    and translated onto the SVH in ``base_link`` by a least-squares rigid fit of the palm
    points (wrist and the four finger MCPs, which do not move on the SVH).
 2. **Inverse kinematics.** Drake's ``InverseKinematics`` on the SVH's own plant (base
@@ -20,8 +20,8 @@
 
 The scaling and the weights were chosen on synthetic human hands
 (``grasp.training.synthesis``) and the SVH's own keypoints, never on real photos. One
-call takes 0.1-0.2 s on a loaded 2-core CPU (six SNOPT solves), the first another 0.3 s to build
-the plant.
+call takes 0.1-0.2 s on a loaded 2-core CPU (six SNOPT solves), the first another 0.3 s
+to build the plant.
 """
 
 from __future__ import annotations
