@@ -66,7 +66,7 @@ def draw_recognition(rgb: np.ndarray, detection: HandDetection, intrinsics: Came
         text = f"{topology} {probabilities[topology]:.2f} ({side} hand)"
     elif uncertain and probabilities:
         best = max(probabilities, key=probabilities.get)
-        text = f"UNCERTAIN (best {best} {probabilities[best]:.2f}; {side} hand)"
+        text = f"UNCERTAIN ({best}? {probabilities[best]:.2f}, {side})"
     else:
         text = f"{side} hand; no topology"
     _banner(canvas, text, thickness, (200, 120, 0) if uncertain else (0, 0, 0))
@@ -91,6 +91,9 @@ def _draw_axis(canvas, X_CO: RigidTransform, intrinsics: CameraIntrinsics, scale
 def _banner(canvas, text: str, thickness: int, background_rgb: tuple[int, int, int] = (0, 0, 0)):
     font_scale = 0.5 * thickness
     (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, font_scale, thickness)
+    if w + 10 > canvas.shape[1]:  # shrink to fit the width
+        font_scale *= (canvas.shape[1] - 10) / (w + 10)
+        (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, font_scale, thickness)
     cv2.rectangle(canvas, (0, 0), (w + 10, h + base + 10), background_rgb, -1)
     cv2.putText(canvas, text, (5, h + 5), cv2.FONT_HERSHEY_SIMPLEX, font_scale, (255, 255, 255), thickness,
                 cv2.LINE_AA)

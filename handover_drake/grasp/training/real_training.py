@@ -25,6 +25,7 @@ from handover_drake.grasp.calibration import (
     FeatureDistance,
     choose_threshold,
     fit_temperature,
+    softmax,
 )
 from handover_drake.grasp.classifier import GraspClassifier
 from handover_drake.grasp.preprocessing import preprocess
@@ -140,7 +141,7 @@ def fit_calibration(classifier: GraspClassifier, replay: Replay, logits: np.ndar
     distances = distance(hidden)
     distance_threshold = float(np.quantile(distances, DISTANCE_QUANTILE))
     near = distances <= distance_threshold
-    top = np.exp(logits / temperature) / np.exp(logits / temperature).sum(axis=1, keepdims=True)
+    top = softmax(logits, temperature)
     remaining = max(0.0, MAX_GRASP_UNCERTAIN - float(np.mean(~near)))
     threshold = choose_threshold(top.max(axis=1)[near], remaining / max(float(np.mean(near)), 1e-9))
     return Calibration(temperature, threshold, distance, distance_threshold)
