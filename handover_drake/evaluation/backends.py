@@ -18,10 +18,13 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
+import threading
 from typing import Callable, Iterable, Iterator
 
 BACKENDS = ("pool", "ray")
 RAY_INSTALL = 'pip install -e ".[distributed]"'
+WAIT_SECONDS = 1.0  # the longest Ray waits for a task before this process handles its signals
 
 
 class Backend:
@@ -66,8 +69,10 @@ class RayTasks(Backend):
         pending = list(keys)
         try:
             while pending:
-                (ready,), pending = self.ray.wait(pending, num_returns=1)
-                yield keys[ready], self.ray.get(ready)
+                # a timeout, so that this thread handles Ctrl-C and SIGTERM while the tasks run
+                ready, pending = self.ray.wait(pending, num_returns=1, timeout=WAIT_SECONDS)
+                for ref in ready:
+                    yield keys[ref], self.ray.get(ref)
         finally:
             if self.ray.is_initialized():  # not yet disconnected (which stops the tasks anyway)
                 for ref in pending:
@@ -124,7 +129,11 @@ def _connected_ray(workers: int, address: str | None):
         yield ray
         return
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    # A local Ray's workers at the pool's priority (Ray's default niceness is 15: on a shared
+    # machine they would wait behind every other process).
+    os.environ.setdefault("RAY_worker_niceness", "0")
     options = dict(include_dashboard=False, logging_level="warning", log_to_driver=False)
+    on_sigterm = signal.getsignal(signal.SIGTERM)
     try:
         if address:
             ray.init(address=address, **options)
@@ -132,6 +141,8 @@ def _connected_ray(workers: int, address: str | None):
             ray.init(num_cpus=workers, **options)
     except ConnectionError as error:
         raise ValueError(f"cannot connect to the Ray cluster at {address}: {error}") from None
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, on_sigterm)  # Ray's own handler aborts: SIGTERM unwinds as before
     try:
         yield ray
     finally:
