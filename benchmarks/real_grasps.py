@@ -10,7 +10,10 @@ mirrored, and a predict_fn gives the six calibrated topology probabilities and t
 have seen these photos (refused otherwise); with ``--loso``, leave-one-source-out
 (``grasp.training.real_training.leave_one_source_out``): each source's hands scored by
 the synthetic model tuned and calibrated on the other sources only. ``--before`` also
-scores an older model as is and prints the before/after table of the targets. The keypoints are cached (``--keypoints-cache``, default
+scores an older model as is and prints the before/after table of the targets.
+``--adapt-by-source``: each source as one "person": every grasp hand of a source with
+at least two is scored by the shipped model adapted (``GraspClassifier.adapt``) on the
+source's other grasp hands (leave one out within the source), against no adaptation. The keypoints are cached (``--keypoints-cache``, default
 ``<out>/keypoints.npz``) and detected again only when the image list changes, so
 MediaPipe (the ``[vision]`` extra) is needed only then; scoring another classifier
 reuses them.
@@ -37,14 +40,21 @@ import argparse
 import json
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from handover_drake.files import write_atomic_with, write_text_atomic
 from handover_drake.grasp import TOPOLOGIES
-from handover_drake.grasp.real_photos import LABELS, SURE, GraspPhoto, Hand, SetupError, detect_keypoints, load_labels
+from handover_drake.grasp.real_photos import (
+    LABELS,
+    SURE,
+    GraspPhoto,
+    Hand,
+    SetupError,
+    detect_keypoints,
+    load_labels,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_SHARED = REPO.parent / "shared"
@@ -340,8 +350,14 @@ def print_comparison(runs: dict[str, dict]) -> None:
 def loso_answers(records: list[GraspPhoto], hands: dict[str, Hand]) -> PredictFn:
     """Leave-one-source-out answers of the synthetic model tuned on the other sources (see the module doc)."""
     from handover_drake.grasp.classifier import GraspClassifier
-    from handover_drake.grasp.training.real_training import leave_one_source_out, real_hands_from_photos
-    from handover_drake.grasp.training.train import synthetic_replay, train_synthetic_model
+    from handover_drake.grasp.training.real_training import (
+        leave_one_source_out,
+        real_hands_from_photos,
+    )
+    from handover_drake.grasp.training.train import (
+        synthetic_replay,
+        train_synthetic_model,
+    )
 
     shipped = GraspClassifier.load_default()
     if "real_hands" in shipped.metadata:  # tuned on the photos: rebuild the synthetic model it started from
@@ -365,6 +381,32 @@ def load_hands(args: argparse.Namespace) -> tuple[list[GraspPhoto], dict[str, Ha
     """The labelled photos and their hands, for ``add_data_arguments``' arguments; SetupError if unavailable."""
     records = load_labels(args.shared)
     return records, detect_keypoints(records, args.keypoints_cache or args.out / "keypoints.npz")
+
+
+def adapt_by_source(records: list[GraspPhoto], hands: dict[str, Hand]) -> dict:
+    """Leave-one-out within each source of the shipped model adapted on the source's other grasp hands."""
+    from handover_drake.grasp.classifier import GraspClassifier
+    from handover_drake.grasp.training.real_training import real_hands_from_photos
+
+    classifier = GraspClassifier.load_default()
+    real = real_hands_from_photos(records, hands)
+    grasp = real.subset(real.is_grasp)
+    rows = []
+    for i, (source, label) in enumerate(zip(grasp.sources, grasp.labels)):
+        others = [j for j, s in enumerate(grasp.sources) if s == source and j != i]
+        if not others:
+            continue
+        adapted = classifier.adapt(grasp.keypoints[others], [grasp.labels[j] for j in others])
+        rows.append({"source": source, "label": label, "shots": len(others),
+                     "before": str(classifier.predict(grasp.keypoints[i])[0][0]) == label,
+                     "after": str(adapted.predict(grasp.keypoints[i])[0][0]) == label})
+    print_table("adapted to each source (leave one out within the source; grasp hands)",
+                ["source", "hands", "no adaptation", "adapted on the others"],
+                [[s, sum(r["source"] == s for r in rows), _pct(_mean([r["before"] for r in rows if r["source"] == s])),
+                  _pct(_mean([r["after"] for r in rows if r["source"] == s]))]
+                 for s in sorted({r["source"] for r in rows})]
+                + [["all", len(rows), _pct(_mean([r["before"] for r in rows])), _pct(_mean([r["after"] for r in rows]))]])
+    return {"rows": rows, "before": _mean([r["before"] for r in rows]), "after": _mean([r["after"] for r in rows])}
 
 
 def _held_out_predict_fn(model: Path | None) -> PredictFn:
@@ -391,6 +433,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--before", type=Path, default=None, help="also score this older model, as is")
     parser.add_argument("--threshold", type=float, default=None,
                         help="also tabulate abstaining when the top probability is below P")
+    parser.add_argument("--adapt-by-source", action="store_true",
+                        help="also adapt the shipped model to each source (leave one out within it)")
     args = parser.parse_args(argv)
     if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
         parser.error(f"--threshold must be in [0, 1], got {args.threshold}")
@@ -415,6 +459,9 @@ def main(argv: list[str] | None = None) -> int:
     print_report(metrics)
     if len(runs) > 1:
         print_comparison({m["model"]: m for m in runs.values()})
+    if args.adapt_by_source:
+        runs["adapt_by_source"] = adapt_by_source(records, hands)
+        write_text_atomic(args.out / "results.json", json.dumps(runs, indent=1) + "\n")
     print(f"\nwrote {args.out / 'results.json'}, " + ", ".join(map(str, figures)))
     print(summary_line(metrics))
     return 0

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from handover_drake.cli.errors import EXIT_OK
-from handover_drake.grasp.person import ADAPT_STRENGTH
 from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
+from handover_drake.grasp.person import ADAPT_STRENGTH
 from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.perception.image_io import IMAGE_SUFFIXES
 from handover_drake.perception.lifting import mirror_to_right_hand

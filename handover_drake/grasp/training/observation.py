@@ -78,7 +78,7 @@ def observe(keypoints: np.ndarray, rng: np.random.Generator, model: ObservationM
         gross += 1.5 * np.sum(gross * view, axis=-1, keepdims=True) * view
         noise[:, joints] += hidden[:, None, None] * gross
     out = out + noise
-    palm = lambda k: np.linalg.norm(k[:, _MIDDLE_MCP] - k[:, WRIST], axis=-1)  # noqa: E731
+    palm = lambda k: np.linalg.norm(k[:, _MIDDLE_MCP] - k[:, WRIST], axis=-1)
     too_short = palm(out) < MIN_PALM_SHARE * palm(keypoints)
     out[too_short] = keypoints[too_short]
     return out

@@ -60,7 +60,7 @@ class RealHands:
 
     def subset(self, mask: np.ndarray) -> "RealHands":
         keep = np.flatnonzero(mask)
-        pick = lambda values: tuple(values[i] for i in keep)  # noqa: E731
+        pick = lambda values: tuple(values[i] for i in keep)
         return RealHands(self.keypoints[keep], pick(self.labels), pick(self.alts), pick(self.sources),
                          pick(self.images))
 

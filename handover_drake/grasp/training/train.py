@@ -20,6 +20,7 @@ import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -37,6 +38,9 @@ from handover_drake.grasp.preprocessing import (
 )
 from handover_drake.grasp.training.dataset import GraspDataset, make_dataset
 from handover_drake.hand.topologies import TOPOLOGIES
+
+if TYPE_CHECKING:
+    from handover_drake.grasp.training.real_training import Replay
 
 
 @dataclass(frozen=True)
