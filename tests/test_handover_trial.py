@@ -15,7 +15,6 @@ from handover_drake.station.receiver_target import receiver_target
 from handover_drake.station.scenario import LoadScenario
 from handover_drake.trials.scripted_handover import TrialTiming, run_scripted_handover
 
-
 pytestmark = pytest.mark.slow  # simulation-heavy, training or notebooks
 
 @pytest.mark.parametrize("code", TOPOLOGIES)

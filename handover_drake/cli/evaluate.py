@@ -34,14 +34,16 @@ def parse_args(argv: list[str] | None) -> EvaluationSettings:
     parser = argparse.ArgumentParser(prog="python -m handover_drake.evaluate", description=(
         "Evaluate a PPO run and the straight-line servo baseline: seeded trials per topology, the hand "
         "closing and holding (dynamic fidelity)."), epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("run_dir", type=Path, help="a run folder of `python -m handover_drake.train`")
+    parser.add_argument("run_dir", type=Path, help="a run folder of `python -m handover_drake.train`, or `shipped` "
+                                                   "(the policy shipped in the package)")
     parser.add_argument("--trials", type=int, default=100, help="trials per topology (default 100)")
     parser.add_argument("--topologies", nargs="+", default=list(TOPOLOGIES), choices=TOPOLOGIES, metavar="TOPOLOGY",
                         help=f"topology codes, space-separated (default: all of {' '.join(TOPOLOGIES)})")
     parser.add_argument("--model", choices=sorted(MODEL_FILES), default="best")
     parser.add_argument("--seed", type=int, default=TEST_SEED_START,
                         help=f"seed base (default {TEST_SEED_START}, the test range; below it, the validation range)")
-    parser.add_argument("--out", type=Path, help="output folder (default RUN_DIR/evaluation)")
+    parser.add_argument("--out", type=Path, help="output folder (default RUN_DIR/evaluation; for shipped "
+                                                 "out/evaluation_shipped)")
     parser.add_argument("--no-recording", action="store_true")
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--workers", type=int, default=1, help="processes (or a local Ray's CPUs) sharing the trials (default 1)")

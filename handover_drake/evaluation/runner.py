@@ -37,7 +37,7 @@ from handover_drake.evaluation.protocol import (
 )
 from handover_drake.files import write_text_atomic
 from handover_drake.hand.topologies import TOPOLOGIES
-from handover_drake.rl.config import read_run_config
+from handover_drake.rl.config import SHIPPED, read_run_config, resolve_run_dir
 from handover_drake.rl.env_config import HandoverEnvConfig
 from handover_drake.rl.run_folder import MODEL_FILES, load_trained_policy
 from handover_drake.trials.seeds import TEST_SEED_START, seed_range, trial_seed
@@ -47,6 +47,7 @@ JOB_TRIALS = 25  # trials per job: what a worker runs at once, and what a resume
 PARTIAL_FILE = "results.partial.json"  # the finished jobs of an evaluation under way
 # As the demo: the closing hand holds its objects more reliably with hydroelastic contact.
 DEFAULT_SCENARIO = "hydroelastic"
+SHIPPED_EVALUATION = Path("out") / "evaluation_shipped"  # the default output folder of `evaluate shipped`
 SETTING_DEFAULTS = {"baseline": True}  # what results files written before a setting existed had
 FIDELITIES = ("dynamic", "kinematic")
 
@@ -100,7 +101,8 @@ class EvaluationSettings:
             ClearanceShield(margin=self.shield_margin)  # a bad margin is an error now, not in every job
         seed_range(self.seed, self.trials)
         self.run_dir = Path(self.run_dir)
-        self.out_dir = Path(self.out_dir) if self.out_dir else self.run_dir / "evaluation"
+        shipped = resolve_run_dir(self.run_dir) == SHIPPED  # its results go beside the user's runs, not into the package
+        self.out_dir = Path(self.out_dir or (SHIPPED_EVALUATION if shipped else self.run_dir / "evaluation"))
         self.topologies, self.rerun = tuple(self.topologies), tuple(self.rerun)
         self.recordings = self.recordings and self.fidelity == "dynamic"
         return self
