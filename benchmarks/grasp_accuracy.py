@@ -100,6 +100,8 @@ def paper_protocol(args) -> tuple[dict, GraspClassifier]:
     for name in ("canonical", "palm_frame", "raw"):
         lio[name] = leave_individuals_out(dataset, replace(config, preprocessing=name))
         print(f"leave-individuals-out, {name:10s}: {lio[name]['accuracy']:.3f}  ({per_class(lio[name])})")
+    diverse = leave_individuals_out(make_dataset(config.n_per_class, 30, config.seed), replace(config, persons=30))
+    print(f"leave-individuals-out, canonical, same 600 poses from 30 persons: {diverse['accuracy']:.3f}")
     print(f"confusion (canonical, leave-individuals-out; rows true {TOPOLOGIES}):")
     for code, row in zip(TOPOLOGIES, lio["canonical"]["confusion_matrix"]):
         print(f"  {code}: {row}")

@@ -78,7 +78,7 @@ class FeatureDistance:
     def __call__(self, hidden: np.ndarray) -> np.ndarray:
         """(N,) distance to the nearest class mean."""
         d = np.asarray(hidden, dtype=float)[:, None, :] - self.means[None]
-        return np.sqrt(np.einsum("nkd,de,nke->nk", d, self.precision, d).min(axis=1))
+        return np.sqrt(((d @ self.precision) * d).sum(axis=-1).min(axis=1))
 
 
 @dataclass(frozen=True)
