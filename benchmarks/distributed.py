@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from handover_drake.evaluation.backends import set_ray_environment
 from handover_drake.evaluation.runner import EvaluationSettings, evaluate
 from handover_drake.hand.topologies import TOPOLOGIES
 
@@ -49,6 +50,7 @@ def on_cluster(settings: EvaluationSettings, nodes: int, out: Path) -> tuple[flo
     """``timed_evaluation`` on a local Ray cluster of ``nodes`` nodes of 1 CPU."""
     from ray.cluster_utils import Cluster
 
+    set_ray_environment()  # the nodes' workers at the priority of a local Ray's
     cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
     try:
         for _ in range(nodes - 1):

@@ -119,6 +119,14 @@ def open_backend(name: str = "pool", workers: int = 1, address: str | None = Non
             yield ProcessPool(pool)
 
 
+def set_ray_environment() -> None:
+    """The environment of a Ray started from this process (unless set already): no usage
+    statistics, and workers at the pool's priority (Ray's default niceness is 15: on a
+    shared machine they would wait behind every other process)."""
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    os.environ.setdefault("RAY_worker_niceness", "0")
+
+
 @contextlib.contextmanager
 def _connected_ray(workers: int, address: str | None):
     """Ray, connected to the cluster at ``address`` or to a new local one of ``workers``
@@ -128,10 +136,7 @@ def _connected_ray(workers: int, address: str | None):
     if ray.is_initialized():
         yield ray
         return
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    # A local Ray's workers at the pool's priority (Ray's default niceness is 15: on a shared
-    # machine they would wait behind every other process).
-    os.environ.setdefault("RAY_worker_niceness", "0")
+    set_ray_environment()
     options = dict(include_dashboard=False, logging_level="warning", log_to_driver=False)
     on_sigterm = signal.getsignal(signal.SIGTERM)
     try:
