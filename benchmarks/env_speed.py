@@ -1,6 +1,7 @@
 """Env steps per second of HandoverDrake-v0 for each fidelity, with 1 and 2 processes.
 
     python benchmarks/env_speed.py [--steps 4000] [--dynamic-steps 100] [--repeats 1] [--shield MM]
+        [--dynamic-scenarios NAME ...]
 
 Random actions, episodes reset as they end (resets included, station construction
 excluded: each process builds the stations of all topologies first). 2 processes = an SB3
@@ -8,6 +9,8 @@ SubprocVecEnv of 2 envs, steps counted over both. With ``--repeats N`` each conf
 is measured N times (fresh envs each time, the configurations taking turns) and the table
 gives the median and the range: on a shared virtual machine one measurement can be off by
 half. ``--shield MM`` adds the kinematic fidelity behind the clearance shield (1 process).
+``--dynamic-scenarios`` adds the dynamic fidelity in these named station scenarios (1 and 2
+processes each; e.g. ``hydroelastic fast_hydroelastic``), beside the default scenario's.
 Prints a table; the last line is a one-line summary (the medians).
 """
 
@@ -62,28 +65,33 @@ def main() -> None:
     parser.add_argument("--dynamic-steps", type=int, default=100, help="dynamic steps per configuration")
     parser.add_argument("--repeats", type=int, default=1, help="measurements per configuration (median, range)")
     parser.add_argument("--shield", type=float, metavar="MM", help="also the kinematic env behind the clearance shield")
+    parser.add_argument("--dynamic-scenarios", nargs="+", default=[], metavar="NAME",
+                        help="also the dynamic env in these named station scenarios")
     args = parser.parse_args()
     if args.repeats < 1:
         parser.error(f"--repeats must be >= 1, got {args.repeats}")
-    # (name, fidelity, processes, steps, shield margin in m or None)
-    configurations = [(fidelity, fidelity, processes, steps, None)
+    # (name, fidelity, processes, steps, env keywords as sorted pairs)
+    configurations = [(fidelity, fidelity, processes, steps, ())
                       for fidelity, steps in (("kinematic", args.steps), ("dynamic", args.dynamic_steps))
                       for processes in (1, 2)]
+    configurations += [(f"dynamic {scenario}", "dynamic", processes, args.dynamic_steps,
+                        (("scenario_name", scenario),))
+                       for scenario in args.dynamic_scenarios for processes in (1, 2)]
     if args.shield is not None:
-        configurations.append(("kinematic+shield", "kinematic", 1, args.steps, args.shield / 1000))
+        configurations.append(("kinematic+shield", "kinematic", 1, args.steps, (("shield_margin", args.shield / 1000),)))
     rates = {configuration: [] for configuration in configurations}
     for _ in range(args.repeats):
         for configuration in configurations:
-            _, fidelity, processes, steps, margin = configuration
-            env_kwargs = {} if margin is None else {"shield_margin": margin}
-            rates[configuration].append(steps_per_second(fidelity, env_kwargs, processes, steps))
-    print(f"{'fidelity':<16} {'processes':>9} {'steps/s':>9} {'range':>11} {'per process':>12}")
+            _, fidelity, processes, steps, env_kwargs = configuration
+            rates[configuration].append(steps_per_second(fidelity, dict(env_kwargs), processes, steps))
+    width = max(16, *(len(name) for name, *_ in configurations))
+    print(f"{'fidelity':<{width}} {'processes':>9} {'steps/s':>9} {'range':>11} {'per process':>12}")
     medians = []
     for (name, _, processes, _, _), measured in rates.items():
         median = float(np.median(measured))
         medians.append((name, processes, median))
         spread = f"{min(measured):.0f}-{max(measured):.0f}"
-        print(f"{name:<16} {processes:>9} {median:>9.0f} {spread:>11} {median / processes:>12.0f}")
+        print(f"{name:<{width}} {processes:>9} {median:>9.0f} {spread:>11} {median / processes:>12.0f}")
     print(f"summary ({args.repeats} run(s), medians): "
           + ", ".join(f"{f} x{p}: {r:.0f} steps/s" for f, p, r in medians))
 

@@ -6,14 +6,23 @@ HandoverObservation, HumanHandContacts and HandoverReward. Exported: inputs ``ac
 outputs ``observations`` (7), ``reward`` (1), ``contact_count`` (1). One control step
 advances the simulator by ``CONTROL_PERIOD``. ``close_and_hold`` is the paper's
 physical success check: close the receiver's hand, release the grasp weld, hold.
+
+The closing and the hold are simulated with a plant time step of at most
+``HOLD_TIME_STEP``: a station whose scenario steps coarser (e.g. ``fast_hydroelastic``,
+for the approach, where nothing touches the receiver's hand in a successful trial) hands
+its state over to a twin station of that time step for ``close_and_hold`` and takes the
+state back after it. A station at ``HOLD_TIME_STEP`` or finer simulates everything itself.
+The twin is not drawn in Meshcat.
 """
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import PassThrough
 
@@ -28,11 +37,63 @@ from handover_drake.control.twist_command import (
 )
 from handover_drake.hand.schunk import set_schunk_posture
 from handover_drake.rl.envs.episodes import EpisodeSpec
-from handover_drake.station.builder import HandoverStation
+from handover_drake.station.builder import HandoverStation, MakeHandoverStation
 from handover_drake.station.contacts import object_clearance
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
 from handover_drake.station.receiver_target import receiver_target
 from handover_drake.trials.scripted_handover import TrialTiming, close_and_hold
+
+# s: the coarsest plant time step of the closing and the hold. At 5 ms and 10 ms SAP let
+# a ball that the 1 ms and 2 ms steps keep in the receiver's fingertips fall out of them
+# (benchmarks/dynamic_fidelity.py).
+HOLD_TIME_STEP = 0.002
+
+
+class _Loop:
+    """One station in the handover_env Diagram (module docstring) with its Simulator and
+    the contexts and systems that DynamicHandover reaches into."""
+
+    def __init__(self, station: HandoverStation, scales: TwistScales, weights: RewardWeights,
+                 shield: ClearanceShield | None):
+        self.station = station
+        builder = DiagramBuilder()
+        builder.AddNamedSystem("station", station)
+        target = builder.AddNamedSystem("target", PassThrough(AbstractValue.Make(RigidTransform())))
+        self.twist, observation, contacts, reward = add_handover_loop(
+            builder, station, target.get_output_port(), scales, weights, shield)
+        if station.HasInputPort("target.X_WT"):
+            builder.Connect(target.get_output_port(), station.GetInputPort("target.X_WT"))
+        builder.ExportInput(target.get_input_port(), "target.X_WT")
+        builder.ExportInput(self.twist.GetInputPort("actions"), "actions")
+        builder.ExportOutput(observation.get_output_port(), "observations")
+        builder.ExportOutput(reward.get_output_port(), "reward")
+        builder.ExportOutput(contacts.get_output_port(), "contact_count")
+        self.diagram = builder.Build()
+        self.diagram.set_name("handover_env")
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self.station_context = station.GetMyMutableContextFromRoot(self.context)
+        self.plant = station.plant()
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+
+    def take_over(self, other: _Loop) -> None:
+        """Continues ``other`` (a Diagram of the same structure) from where it is: its time,
+        state and fixed inputs and the grasp weld's status, the clearance shield off (as
+        ``close_and_hold`` leaves it); the simulator resumes without initialization events
+        (the differential IK keeps its integrated joints)."""
+        self.context.SetTime(other.context.get_time())
+        self.context.SetContinuousState(other.context.get_continuous_state_vector().CopyToVector())
+        self.context.get_mutable_discrete_state().SetFrom(other.context.get_discrete_state())
+        self.context.get_mutable_abstract_state().SetFrom(other.context.get_abstract_state())
+        held = other.plant.GetConstraintActiveStatus(other.plant_context, other.station.handles.grasp_weld)
+        self.plant.SetConstraintActiveStatus(self.plant_context, self.station.handles.grasp_weld, held)
+        self.twist.set_shield_active(self.twist.GetMyMutableContextFromRoot(self.context), False)
+        for name in ("ar10.position", "schunk.position"):
+            self.station.GetInputPort(name).FixValue(
+                self.station_context, other.station.GetInputPort(name).Eval(other.station_context))
+        for name in ("target.X_WT", "actions"):
+            self.diagram.GetInputPort(name).FixValue(self.context, other.diagram.GetInputPort(name).Eval(other.context))
+        self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
 
 
 class DynamicHandover:
@@ -44,25 +105,13 @@ class DynamicHandover:
     def __init__(self, station: HandoverStation, scales: TwistScales, weights: RewardWeights = RewardWeights(),
                  shield: ClearanceShield | None = None):
         self.station = station
-        builder = DiagramBuilder()
-        builder.AddNamedSystem("station", station)
-        target = builder.AddNamedSystem("target", PassThrough(AbstractValue.Make(RigidTransform())))
-        self._twist, observation, contacts, reward = add_handover_loop(
-            builder, station, target.get_output_port(), scales, weights, shield)
-        if station.HasInputPort("target.X_WT"):
-            builder.Connect(target.get_output_port(), station.GetInputPort("target.X_WT"))
-        builder.ExportInput(target.get_input_port(), "target.X_WT")
-        builder.ExportInput(self._twist.GetInputPort("actions"), "actions")
-        builder.ExportOutput(observation.get_output_port(), "observations")
-        builder.ExportOutput(reward.get_output_port(), "reward")
-        builder.ExportOutput(contacts.get_output_port(), "contact_count")
-        self.diagram = builder.Build()
-        self.diagram.set_name("handover_env")
-        self.simulator = Simulator(self.diagram)
-        self._context = self.simulator.get_mutable_context()
-        self._station_context = station.GetMyMutableContextFromRoot(self._context)
-        self._plant = station.plant()
-        self._plant_context = self._plant.GetMyMutableContextFromRoot(self._context)
+        self._loop = _Loop(station, scales, weights, shield)
+        self._hold_loop_args = (scales, weights, shield)
+        self._hold_loop = None
+        self.diagram, self.simulator = self._loop.diagram, self._loop.simulator
+        self._context, self._station_context = self._loop.context, self._loop.station_context
+        self._plant, self._plant_context = self._loop.plant, self._loop.plant_context
+        self._twist = self._loop.twist
         self._diff_ik = station.GetSubsystemByName("sawyer_diff_ik")
         sawyer = station.handles.sawyer
         self._lower = self._plant.GetPositionsFromArray(sawyer, self._plant.GetPositionLowerLimits())
@@ -114,7 +163,25 @@ class DynamicHandover:
         the grasp weld and simulates ``timing.hold`` s; returns (held, drift in metres of
         the object in the hand frame; ``handover_trial.close_and_hold``). The clearance
         shield, if any, is off from here to the next reset: the receiver's hand closing on
-        the object is the handover."""
+        the object is the handover. Simulated at most at ``HOLD_TIME_STEP`` (module
+        docstring); this env's context is left at the end of the hold either way."""
         self.diagram.GetInputPort("actions").FixValue(self._context, np.zeros(6))
         self._twist.set_shield_active(self._twist.GetMyMutableContextFromRoot(self._context), False)
-        return close_and_hold(self.simulator, self.station, self._station_context, self.closed_posture, timing)
+        if self.station.scenario.plant_config.time_step <= HOLD_TIME_STEP:
+            return close_and_hold(self.simulator, self.station, self._station_context, self.closed_posture, timing)
+        hold = self._fine_loop()
+        hold.take_over(self._loop)
+        result = close_and_hold(hold.simulator, hold.station, hold.station_context, self.closed_posture, timing)
+        self._loop.take_over(hold)
+        return result
+
+    def _fine_loop(self) -> _Loop:
+        """The twin of this env's Diagram around a station of time step ``HOLD_TIME_STEP``
+        (built on first use)."""
+        if self._hold_loop is None:
+            scenario = self.station.scenario
+            plant_config = copy.copy(scenario.plant_config)
+            plant_config.time_step = HOLD_TIME_STEP
+            station = MakeHandoverStation(scenario.replace(plant_config=plant_config))
+            self._hold_loop = _Loop(station, *self._hold_loop_args)
+        return self._hold_loop

@@ -64,3 +64,13 @@ handover_from_pixels:
         base_frame: world
         translation: [0.4699, -0.0655, 1.2636]
         rotation: !Rpy {deg: [-113.01, 0.0, -70.71]}
+
+# The evaluation's hydroelastic station at a 10 ms SAP step (5x fewer plant steps per
+# control step). The dynamic env simulates the closing and the hold at 2 ms all the same
+# (rl.envs.dynamic.HOLD_TIME_STEP): benchmarks/dynamic_fidelity.py compares it with
+# `hydroelastic` on the same seeded trials.
+fast_hydroelastic:
+  plant_config:
+    time_step: 0.01
+    discrete_contact_approximation: lagged
+    contact_model: hydroelastic_with_fallback
