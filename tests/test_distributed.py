@@ -24,8 +24,9 @@ ARGUMENTS = ["--trials", "2", "--topologies", "wh", "rc", "--fidelity", "kinemat
              "--no-progress"]
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def ray():
+    """Ray; the test skips without it (before the module's other fixtures, listed after it)."""
     return pytest.importorskip("ray")
 
 
@@ -85,9 +86,9 @@ def test_without_ray_the_ray_backend_is_an_error_naming_the_extra(tmp_path, monk
 
 
 def test_a_sweep_plans_presets_x_grid_x_seeds_with_typed_values():
-    settings = parse_sweep_args(["--test", "--presets", "default", "--set", "learning_rate=1e-4,3e-4",
-                                 "--set", "env.distance_scale=0.02,0.05", "--set", "net_arch=[8,8],[16,16]",
-                                 "--seeds", "3", "4"])
+    settings = parse_sweep_args(["--test", "--backend", "pool", "--presets", "default",
+                                 "--set", "learning_rate=1e-4,3e-4", "--set", "env.distance_scale=0.02,0.05",
+                                 "--set", "net_arch=[8,8],[16,16]", "--seeds", "3", "4"])
     runs = plan_runs(settings.validated())
     assert len(runs) == 2 * 2 * 2 * 2
     first = runs[0]
@@ -97,9 +98,9 @@ def test_a_sweep_plans_presets_x_grid_x_seeds_with_typed_values():
     assert first.config.total_timesteps == 256  # --test: tiny runs
     assert runs[-1].config.learning_rate == 3e-4 and runs[-1].config.env.distance_scale == 0.05
     with pytest.raises(ValueError, match="no such key"):
-        plan_runs(parse_sweep_args(["--set", "learning_rat=1"]).validated())
+        plan_runs(parse_sweep_args(["--backend", "pool", "--set", "learning_rat=1"]).validated())
     with pytest.raises(ValueError, match="not a value of type int"):
-        plan_runs(parse_sweep_args(["--set", "n_envs=two"]).validated())
+        plan_runs(parse_sweep_args(["--backend", "pool", "--set", "n_envs=two"]).validated())
     with pytest.raises(ValueError, match="expected KEY=VALUE"):
         parse_sweep_args(["--set", "learning_rate"])
 

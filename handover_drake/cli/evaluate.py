@@ -46,7 +46,8 @@ def parse_args(argv: list[str] | None) -> EvaluationSettings:
                                                  "out/evaluation_shipped)")
     parser.add_argument("--no-recording", action="store_true")
     parser.add_argument("--no-progress", action="store_true")
-    parser.add_argument("--workers", type=int, default=1, help="processes (or a local Ray's CPUs) sharing the trials (default 1)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="processes (or a local Ray's CPUs) sharing the trials (default 1)")
     parser.add_argument("--backend", choices=BACKENDS, default="pool",
                         help="pool: worker processes here (default); ray: Ray tasks (the extra [distributed])")
     parser.add_argument("--address", help="with --backend ray: the address of a running Ray cluster "

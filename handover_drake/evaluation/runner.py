@@ -96,7 +96,7 @@ class EvaluationSettings:
         if self.rerun and (self.resume or not set(self.rerun) <= set(self.topologies)):
             raise ValueError(f"--rerun {' '.join(self.rerun)}: give topologies among --topologies, without --resume "
                              "(an interrupted rerun goes on with --resume alone)")
-        check_backend(self.backend, self.address)  # a missing extra is an error now, not after the recordings
+        check_backend(self.backend, self.address)  # a missing Ray is an error now, not after recordings
         if self.shield_margin is not None:
             ClearanceShield(margin=self.shield_margin)  # a bad margin is an error now, not in every job
         seed_range(self.seed, self.trials)
