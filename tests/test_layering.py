@@ -16,7 +16,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "handover_drake"
 LAYERS = ("core", "hand", "perception", "grasp", "station", "control", "trials", "rl", "evaluation", "cli")
 CORE = {"geometry", "assets", "files", "tuning"}
 ENTRY_MODULES = {"handover_drake.train", "handover_drake.evaluate", "handover_drake.sweep", "handover_drake.demo",
-                 "handover_drake.recognize", "handover_drake.diagrams", "handover_drake.grasp.train", "handover_drake"}
+                 "handover_drake.recognize", "handover_drake.diagrams", "handover_drake.grasp.train",
+                 "handover_drake.grasp.adapt", "handover_drake"}
 
 
 def module_name(path: Path) -> str:

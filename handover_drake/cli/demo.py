@@ -94,7 +94,7 @@ def _print_table(outcomes: list[dict], out: Path, title: str) -> None:
         held = "-" if o["held"] is None else ("yes" if o["held"] else "no")
         drift = "-" if o["hold_drift"] is None else f"{1000 * o['hold_drift']:.1f}"
         contacts = o.get("contacts_before_closing", o.get("max_contacts_before_closing"))
-        table.add_row(o["topology"], o.get("recognized_topology", o["topology"]), f"{1000 * o['position_error']:.1f}",
+        table.add_row(o["topology"], o.get("recognized_topology", o["topology"]) or "uncertain", f"{1000 * o['position_error']:.1f}",
                       f"{max(abs(e) for e in o['orientation_error']):.3f}", str(contacts), held, drift,
                       str(o["status"]), f"{o['wall_time_s']:.0f}")
     console = Console(width=max(Console().width, 110))  # room for the status when not on a terminal

@@ -1,9 +1,7 @@
-"""``python -m handover_drake.grasp.adapt``: the grasp classifier adapted to one person (runs ``handover_drake.cli.adapt``).
+"""``python -m handover_drake.grasp.adapt``: the grasp classifier adapted to one person (``handover_drake.cli.adapt``)."""
 
-Run by name, not imported: this entry sits in the grasp layer, the command in cli (above it).
-"""
-
-import runpy
+from handover_drake.cli.adapt import main
+from handover_drake.cli.errors import run_command
 
 if __name__ == "__main__":
-    runpy.run_module("handover_drake.cli.adapt", run_name="__main__", alter_sys=True)
+    run_command(main)

@@ -26,7 +26,7 @@ outputs
   - ``schunk.keypoints`` (63): the receiver's 21 keypoints from kinematics, world frame, metres
   - ``camera_keypoints.p_WK`` (63), ``camera_keypoints.status``: the keypoints found in
     the images of ``scenario.keypoints_camera`` (only with that camera)
-  - ``grasp.topology``, ``grasp.probabilities``: the classified receiver grasp
+  - ``grasp.topology``, ``grasp.probabilities``, ``grasp.uncertain``: the classified receiver grasp
   - ``target.X_WT``: the target pose (estimated from the keypoints, or the input)
   - ``<camera>.rgb_image``, ``<camera>.depth_image``, ``<camera>.X_WB`` per camera
 """
@@ -324,6 +324,7 @@ def _add_receiver_target(builder: DiagramBuilder, station_plant: HandoverPlant, 
     builder.Connect(classifier.GetOutputPort("topology"), estimator.GetInputPort("topology"))
     builder.ExportOutput(classifier.GetOutputPort("topology"), "grasp.topology")
     builder.ExportOutput(classifier.GetOutputPort("probabilities"), "grasp.probabilities")
+    builder.ExportOutput(classifier.GetOutputPort("uncertain"), "grasp.uncertain")
     return estimator.GetOutputPort("X_WT")
 
 
@@ -389,6 +390,19 @@ class HandoverStation(Diagram):
         port in ``station_context``."""
         return self.GetOutputPort("schunk.keypoints").Eval(station_context).reshape(21, 3)
 
+    def set_sawyer_start(self, station_context, q) -> RigidTransform:
+        """Puts the Sawyer at joints ``q`` (7) in ``station_context``, the held object at its
+        hold and the differential IK's integrator at ``q``; returns the object's pose X_WO."""
+        plant, handles = self.plant(), self.handles
+        plant_context = self.GetSubsystemContext(plant, station_context)
+        plant.SetPositions(plant_context, handles.sawyer, q)
+        X_WO = plant.CalcRelativeTransform(plant_context, plant.world_frame(),
+                                           plant.GetFrameByName("right_hand", handles.sawyer)) @ self.X_HO
+        plant.SetFreeBodyPose(plant_context, handles.object_body, X_WO)
+        diff_ik = self.GetSubsystemByName("sawyer_diff_ik")
+        diff_ik.SetPositions(self.GetMutableSubsystemContext(diff_ik, station_context), q)
+        return X_WO
+
     def receiver_contacts(self, station_context) -> int:
         """Contact points between the receiver's hand and the robot or the object now
         (``contacts.count_contacts_between`` on the plant's contact results)."""
@@ -398,9 +412,12 @@ class HandoverStation(Diagram):
                                       plant.get_contact_results_output_port().Eval(plant_context),
                                       [handles.schunk], [handles.sawyer, handles.ar10, handles.object])
 
-    def recognized_topology(self, station_context) -> str:
+    def recognized_topology(self, station_context) -> str | None:
         """The topology code the station's grasp classifier gives the receiver's hand (its
-        ``grasp.topology`` output; with ``target_from_keypoints`` only)."""
+        ``grasp.topology`` output), None while it is uncertain (``grasp.uncertain``); with
+        ``target_from_keypoints`` only."""
+        if self.GetOutputPort("grasp.uncertain").Eval(station_context)[0] > 0.5:
+            return None
         index = int(round(self.GetOutputPort("grasp.topology").Eval(station_context)[0]))
         return TOPOLOGIES[index]
 

@@ -7,8 +7,9 @@ scenario) closed by ``control.loops.add_policy_loop`` (observation -> PpoPolicyC
 -> TwistCommand, behind a clearance shield if given). The policy acts every control step
 until the object is within the tolerances and then until it is within the closing gate (at
 most ``SETTLE_STEPS`` more), or until ``STEP_LIMIT``; a touch of the receiver's hand ends
-the trial. Then, unless the grasp is uncertain or the hand was touched, the policy stops,
-the shield is switched off and the hand closes and must hold (``close_and_hold``).
+the trial, and so does a grasp the station's classifier is uncertain of once it has seen
+the hand (``PERCEPTION_STEPS``): no handover, status UNCERTAIN_GRASP. Otherwise the policy
+stops, the shield is switched off and the hand closes and must hold (``close_and_hold``).
 """
 
 from __future__ import annotations
@@ -25,10 +26,12 @@ from handover_drake.control.loops import add_policy_loop
 from handover_drake.control.twist_command import CONTROL_PERIOD
 from handover_drake.geometry import pose_error, within_tolerances
 from handover_drake.station.builder import HandoverStation, schunk_waiting_positions
-from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
+from handover_drake.station.object_holds import AR10_PRESENT_POSTURE, presenting_joints
 from handover_drake.trials.outcome import SETTLE_STEPS, STEP_LIMIT, Status, classify
 from handover_drake.trials.scripted_handover import TrialTiming, close_and_hold
 from handover_drake.tuning import CLOSING_GATE
+
+PERCEPTION_STEPS = 2  # control steps after which the station's classifier has seen the waiting hand
 
 # Called with the station's context after each control step (final False) and once at the
 # end of the trial (final True), e.g. to grab camera frames.
@@ -40,7 +43,7 @@ class PolicyHandoverOutcome:
     """What one policy handover measured (metres, radians, seconds of simulated time)."""
 
     topology: str
-    recognized_topology: str
+    recognized_topology: str | None
     steps: int
     position_error: float
     orientation_error: tuple[float, float, float]
@@ -76,17 +79,21 @@ def run_policy_handover(station: HandoverStation, policy, closed_posture: np.nda
     plant_context = plant.GetMyMutableContextFromRoot(context)
     station.GetInputPort("ar10.position").FixValue(station_context, np.asarray(AR10_PRESENT_POSTURE))
     station.GetInputPort("schunk.position").FixValue(station_context, schunk_waiting_positions(scenario))
-    twist.set_desired(twist.GetMyMutableContextFromRoot(context),
-                      plant.EvalBodyPoseInWorld(plant_context, handles.object_body))
+    # the robot presents the object as in the env's episodes (the wrist turned for the card)
+    X_WO = station.set_sawyer_start(station_context, presenting_joints(scenario.object_name))
+    twist.set_desired(twist.GetMyMutableContextFromRoot(context), X_WO)
     simulator.Initialize()
     if meshcat is not None:
         meshcat.StartRecording(set_visualizations_while_recording=False)
-    max_contacts, steps, settle = 0, 0, None
+    max_contacts, steps, settle, uncertain = 0, 0, None, False
     while steps < STEP_LIMIT:
         simulator.AdvanceTo((steps + 1) * CONTROL_PERIOD)
         steps += 1
         if observer is not None:
             observer(station_context, False)
+        if steps >= PERCEPTION_STEPS and station.recognized_topology(station_context) is None:
+            uncertain = True
+            break
         max_contacts = max(max_contacts, station.receiver_contacts(station_context))
         if max_contacts:
             break
@@ -103,7 +110,7 @@ def run_policy_handover(station: HandoverStation, policy, closed_posture: np.nda
     within = within_tolerances(distance, rotation_error)
     recognized = station.recognized_topology(station_context)
     held = drift = None
-    if within and not max_contacts:
+    if within and not max_contacts and not uncertain:
         controller.set_active(controller.GetMyMutableContextFromRoot(context), False)
         twist.set_shield_active(twist.GetMyMutableContextFromRoot(context), False)
         held, drift = close_and_hold(simulator, station, station_context, closed_posture, timing)
@@ -111,7 +118,8 @@ def run_policy_handover(station: HandoverStation, policy, closed_posture: np.nda
         observer(station_context, True)
     if meshcat is not None:
         meshcat.StopRecording()
-    status = classify(within_tolerances=within, touched=max_contacts > 0, ended=True, held=held)
+    status = classify(within_tolerances=within, touched=max_contacts > 0, ended=True, held=held,
+                      grasp_uncertain=uncertain)
     return PolicyHandoverOutcome(scenario.topology, recognized, steps, float(distance),
                                  tuple(float(e) for e in rotation_error), int(max_contacts), held, drift, status,
                                  context.get_time())
