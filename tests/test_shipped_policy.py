@@ -14,7 +14,7 @@ from handover_drake.trials.seeds import VALIDATION_SEED_BASE, trial_seed
 
 def test_the_shipped_policy_is_the_default_presets_and_small():
     assert sorted(p.name for p in SHIPPED.iterdir() if p.is_file()) == sorted(SHIPPED_FILES)
-    assert sum(p.stat().st_size for p in SHIPPED.iterdir()) < 1_000_000
+    assert sum(p.stat().st_size for p in SHIPPED.iterdir()) < 500_000  # a few hundred kB
     config = read_run_config("shipped")
     assert config.preset == "default" and config.seed == 0 and resolve_run_dir("shipped") == SHIPPED
 
