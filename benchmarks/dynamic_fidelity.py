@@ -11,9 +11,9 @@ Policies: ``servo`` (the straight-line servo, the evaluation's baseline), ``corr
 (the corridor servo) and ``ppo`` (the shipped policy, ``rl.run_folder.load_shipped_policy``).
 
 Prints one row per trial (status, steps, final distance, hold drift in both, and the
-differences), then per scenario the wall time per trial and the env's steps/s (the time
-in ``env.step`` alone; the closing and hold are in the wall time), the speed ratios, and
-a last one-line summary: whether every status matched and the largest differences,
+differences; the distance's only where neither touched the hand), then per scenario the
+wall time per trial and the env's steps/s (the time in ``env.step`` alone; the closing and
+hold are in the wall time), the speed ratios, and a last one-line summary: whether every status matched and the largest differences,
 measured against ``--distance-tolerance`` and ``--drift-tolerance``. Exits 1 where a
 status differs or a difference is over its tolerance.
 """
@@ -80,14 +80,17 @@ def make_env(scenario_name: str, scenario_text: str, topology: str, shield_margi
 
 
 def compare(records: dict, distance_tolerance: float, drift_tolerance: float) -> dict:
-    """Differences of one trial's records in the two scenarios (``records``: name -> record)."""
+    """Differences of one trial's records in the two scenarios (``records``: name -> record).
+    The distance tolerance holds where neither touched the receiver's hand: a touching
+    trial's distance is the one at its touch, which may come some steps apart."""
     old, new = records["old"], records["new"]
     drift = (abs(old["hold_drift"] - new["hold_drift"])
              if old["hold_drift"] is not None and new["hold_drift"] is not None else None)
     distance = abs(old["distance"] - new["distance"])
-    return {"same_status": old["status"] == new["status"], "distance": distance, "drift": drift,
-            "same_closing": (old["held"] is None) == (new["held"] is None),
-            "ok": (old["status"] == new["status"] and distance <= distance_tolerance
+    touched = "FAILURE_HUMAN_CONTACT" in (old["status"], new["status"])
+    return {"same_status": old["status"] == new["status"], "distance": None if touched else distance,
+            "drift": drift,
+            "ok": (old["status"] == new["status"] and (touched or distance <= distance_tolerance)
                    and (drift is None or drift <= drift_tolerance)
                    and (old["held"] is None) == (new["held"] is None))}
 
@@ -164,11 +167,12 @@ def main() -> int:
     wall_ratio, steps_ratio = rate["old"][0] / rate["new"][0], rate["new"][1] / rate["old"][1]
     print(f"speed ratio new/old: env steps/s x{steps_ratio:.2f}, wall time per trial x{wall_ratio:.2f}")
     same = sum(r["same_status"] for r in rows)
-    max_distance = max(r["distance"] for r in rows)
+    distances = [r["distance"] for r in rows if r["distance"] is not None]
     drifts = [r["drift"] for r in rows if r["drift"] is not None]
     within = all(r["ok"] for r in rows)
     print(f"summary: {args.new} vs {args.old}, {len(rows)} trials: status same in {same}/{len(rows)}, "
-          f"max |d distance| {_mm(max_distance)} mm (tol {_mm(args.distance_tolerance)}), max |d drift| "
+          f"max |d distance| {_mm(max(distances, default=None))} mm over {len(distances)} untouched (tol "
+          f"{_mm(args.distance_tolerance)}), max |d drift| "
           f"{_mm(max(drifts, default=None))} mm over {len(drifts)} holds (tol {_mm(args.drift_tolerance)}); "
           f"steps/s x{steps_ratio:.2f}, wall/trial x{wall_ratio:.2f}; {'PASS' if within else 'FAIL'}")
     return 0 if within else 1
