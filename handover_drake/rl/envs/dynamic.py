@@ -112,7 +112,6 @@ class DynamicHandover:
         self._context, self._station_context = self._loop.context, self._loop.station_context
         self._plant, self._plant_context = self._loop.plant, self._loop.plant_context
         self._twist = self._loop.twist
-        self._diff_ik = station.GetSubsystemByName("sawyer_diff_ik")
         sawyer = station.handles.sawyer
         self._lower = self._plant.GetPositionsFromArray(sawyer, self._plant.GetPositionLowerLimits())
         self._upper = self._plant.GetPositionsFromArray(sawyer, self._plant.GetPositionUpperLimits())
@@ -129,11 +128,7 @@ class DynamicHandover:
         self._context.SetTime(0.0)
         set_schunk_posture(plant, context, handles.schunk, spec.waiting_posture)
         q = np.clip(spec.sawyer_start, self._lower, self._upper)
-        plant.SetPositions(context, handles.sawyer, q)
-        X_WO = plant.CalcRelativeTransform(context, plant.world_frame(),
-                                           plant.GetFrameByName("right_hand", handles.sawyer)) @ self.station.X_HO
-        plant.SetFreeBodyPose(context, handles.object_body, X_WO)
-        self._diff_ik.SetPositions(self._diff_ik.GetMyMutableContextFromRoot(self._context), q)
+        X_WO = self.station.set_sawyer_start(self._station_context, q)
         self._twist.set_desired(self._twist.GetMyMutableContextFromRoot(self._context), X_WO)
         self.station.set_object_held(self._station_context, True)
         self.station.GetInputPort("ar10.position").FixValue(self._station_context, np.asarray(AR10_PRESENT_POSTURE))
