@@ -4,7 +4,8 @@ the receiver's hand, the object and the AR10 filling the picture.
 ``handover_camera(scenario)`` is a ``CameraConfig`` (add it to ``scenario.cameras`` before
 building the station: its images are the station's ``<name>.rgb_image`` output);
 ``frame_meshcat(meshcat, scenario)`` places Meshcat's camera the same way, so recordings
-open on the handover. ``save_rgb_png`` writes one rendered frame.
+open on the handover. ``rgb_array``, ``write_png`` and ``save_rgb_png`` turn a rendered frame
+into an array or a PNG.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from handover_drake.station.scenario import Scenario
 # the hand toward the robot and above it, where the object arrives; and where the eye is,
 # relative to that point: beside and in front of the hand, looking down a little.
 LOOK_AT_FROM_HAND = np.array([-0.08, -0.02, 0.08])
+HANDOVER_CAMERA = "overview"  # the name of the camera framed on the handover (its output: overview.rgb_image)
 EYE_FROM_LOOK_AT = np.array([0.16, -0.50, 0.22])
 
 
@@ -46,7 +48,7 @@ def handover_view(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return p_WTarget + EYE_FROM_LOOK_AT, p_WTarget
 
 
-def handover_camera(scenario: Scenario, name: str = "overview", width: int = 640, height: int = 480,
+def handover_camera(scenario: Scenario, name: str = HANDOVER_CAMERA, width: int = 640, height: int = 480,
                     fov_y_deg: float = 40.0) -> CameraConfig:
     """A VTK colour camera framed on the handover of ``scenario`` (``handover_view``)."""
     X_WC = look_at(*handover_view(scenario))
@@ -58,7 +60,7 @@ def handover_camera(scenario: Scenario, name: str = "overview", width: int = 640
     return config
 
 
-def with_handover_camera(scenario: Scenario, name: str = "overview", **camera) -> Scenario:
+def with_handover_camera(scenario: Scenario, name: str = HANDOVER_CAMERA, **camera) -> Scenario:
     """``scenario`` with ``handover_camera`` added as camera ``name``."""
     return scenario.replace(cameras={**scenario.cameras, name: handover_camera(scenario, name, **camera)})
 
@@ -69,12 +71,21 @@ def frame_meshcat(meshcat, scenario: Scenario) -> None:
     meshcat.SetCameraPose(eye, target)
 
 
-def save_rgb_png(image, path: str | Path) -> Path:
-    """Writes a Drake ImageRgba8U (a station camera's ``rgb_image``) as a PNG, atomically."""
+def rgb_array(image) -> np.ndarray:
+    """A Drake ImageRgba8U (a station camera's ``rgb_image``) as an RGB array (H, W, 3) of its own."""
+    return np.array(image.data, dtype=np.uint8).reshape(image.height(), image.width(), -1)[..., :3].copy()
+
+
+def write_png(rgb: np.ndarray, path: str | Path) -> Path:
+    """Writes an RGB array (H, W, 3) as a PNG, atomically."""
     import cv2
 
-    rgba = np.asarray(image.data, dtype=np.uint8).reshape(image.height(), image.width(), -1)
-    ok, png = cv2.imencode(".png", cv2.cvtColor(rgba[..., :3], cv2.COLOR_RGB2BGR))
+    ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     if not ok:
         raise ValueError(f"could not encode the image for {path}")
     return write_bytes_atomic(path, png.tobytes())
+
+
+def save_rgb_png(image, path: str | Path) -> Path:
+    """Writes a Drake ImageRgba8U (a station camera's ``rgb_image``) as a PNG, atomically."""
+    return write_png(rgb_array(image), path)

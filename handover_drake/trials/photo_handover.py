@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from handover_drake.files import write_bytes_atomic, write_text_atomic
+from handover_drake.files import write_text_atomic
 from handover_drake.grasp.recognition import GraspRecognizer, recognize_image
 from handover_drake.hand.retarget import retarget_to_schunk
 from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER
@@ -32,11 +32,9 @@ from handover_drake.perception.detector import (
 )
 from handover_drake.perception.lifting import mirror_to_right_hand
 from handover_drake.station.builder import MakeHandoverStation
-from handover_drake.station.framing import frame_meshcat, with_handover_camera
+from handover_drake.station.framing import HANDOVER_CAMERA, frame_meshcat, rgb_array, with_handover_camera, write_png
 from handover_drake.station.scenario import LoadScenario
 from handover_drake.trials.policy_handover import run_policy_handover
-
-CAMERA = "overview"
 
 
 class PhotoRefused(Exception):
@@ -81,29 +79,27 @@ def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBacken
     posed = retarget_to_schunk(keypoints)
     topology = result["topology"]
     scenario = with_handover_camera(LoadScenario(scenario_name=scenario_name).replace(
-        topology=topology, schunk_posture=[float(q) for q in posed.q]), CAMERA)
+        topology=topology, schunk_posture=[float(q) for q in posed.q]))
     meshcat = Meshcat()
     station = MakeHandoverStation(scenario, meshcat)
     frame_meshcat(meshcat, scenario)
-    camera = station.GetOutputPort(f"{CAMERA}.rgb_image")
+    camera = station.GetOutputPort(f"{HANDOVER_CAMERA}.rgb_image")
     end_frame: list[np.ndarray] = []
 
     def keep_the_end(station_context, final: bool) -> None:
         if final:
-            image = camera.Eval(station_context)
-            end_frame.append(np.array(image.data, dtype=np.uint8).reshape(image.height(), image.width(), -1)[..., :3])
+            end_frame.append(rgb_array(camera.Eval(station_context)))
 
     outcome = run_policy_handover(station, policy, closed_posture_from(posed.q, topology), shield, timing,
                                   meshcat=meshcat, observer=keep_the_end)
     out_dir = Path(out_dir)
     meshcat.PublishRecording()
     write_text_atomic(out_dir / "handover.html", meshcat.StaticHtml())
-    ok, png = cv2.imencode(".png", cv2.cvtColor(side_by_side(annotated, end_frame[0]), cv2.COLOR_RGB2BGR))
-    write_bytes_atomic(out_dir / "photo_and_receiver.png", png.tobytes())
+    write_png(side_by_side(annotated, end_frame[0]), out_dir / "photo_and_receiver.png")
     summary = {"photo": str(photo), "photo_topology": topology, "probabilities": result["probabilities"],
                "handedness": result["handedness"], "schunk_posture": [float(q) for q in posed.q],
                "fingertip_residual_mm": [1000 * float(r) for r in posed.fingertip_residual_m],
-               "retarget_scale": float(posed.scale), **outcome.as_dict(), "notes": notes + outcome.notes,
+               "retarget_scale": float(posed.scale), **outcome.as_dict(), "notes": notes,
                "recording": "handover.html", "picture": "photo_and_receiver.png",
                "wall_time_s": time.perf_counter() - started}
     write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))

@@ -14,7 +14,7 @@ stops, the shield is switched off and the hand closes and must hold (``close_and
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Callable
 
 import numpy as np
@@ -52,7 +52,6 @@ class PolicyHandoverOutcome:
     hold_drift: float | None
     status: Status
     sim_time: float = 0.0
-    notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         return {**asdict(self), "status": str(self.status)}

@@ -27,7 +27,9 @@ from handover_drake.grasp.target_refinement import approach_direction
 from handover_drake.hand.schunk_postures import template_postures
 from handover_drake.station.builder import MakeHandoverStation
 from handover_drake.station.framing import (
+    HANDOVER_CAMERA,
     frame_meshcat,
+    rgb_array,
     save_rgb_png,
     with_handover_camera,
 )
@@ -36,13 +38,8 @@ from handover_drake.station.scenario import LoadScenario
 from handover_drake.trials.policy_handover import run_policy_handover
 from handover_drake.trials.scripted_handover import TrialTiming, run_scripted_handover
 
-CAMERA = "overview"
 GIF_SIZE = (480, 360)  # pixels: the GIF's frames, scaled from the camera's
 GIF_FRAME_STEP = 2  # a GIF frame every this many control steps (0.2 s: 5 frames per second)
-
-
-def _rgb_array(image) -> np.ndarray:
-    return np.array(image.data, dtype=np.uint8).reshape(image.height(), image.width(), -1)[..., :3].copy()
 
 
 def write_gif(frames: list[np.ndarray], path: Path, seconds_per_frame: float) -> Path:
@@ -73,10 +70,10 @@ def run_showcase(policy, topologies, out_dir: Path, scenario_name: str, shield: 
     for code in tqdm(topologies, desc="handover per topology", unit="topology", disable=not progress):
         meshcat.Delete()
         meshcat.DeleteRecording()
-        scenario = with_handover_camera(base.replace(topology=code), CAMERA)
+        scenario = with_handover_camera(base.replace(topology=code))
         station = MakeHandoverStation(scenario, meshcat)
         frame_meshcat(meshcat, scenario)
-        camera = station.GetOutputPort(f"{CAMERA}.rgb_image")
+        camera = station.GetOutputPort(f"{HANDOVER_CAMERA}.rgb_image")
         frames: list[np.ndarray] = []
         picture = out_dir / f"handover_{code}.png"
         every = GIF_FRAME_STEP if policy is not None else 2 * GIF_FRAME_STEP  # the scripted observer: every 0.05 s
@@ -84,7 +81,7 @@ def run_showcase(policy, topologies, out_dir: Path, scenario_name: str, shield: 
         def observe(station_context, final: bool, seen=[0]) -> None:
             seen[0] += 1
             if code == gif_topology and (final or seen[0] % every == 0):
-                frames.append(_rgb_array(camera.Eval(station_context)))
+                frames.append(rgb_array(camera.Eval(station_context)))
             if final:
                 save_rgb_png(camera.Eval(station_context), picture)
 
