@@ -1,23 +1,33 @@
-"""Retargeting real photos' hands to the Schunk SVH (``hand.retarget.retarget_to_schunk``).
+"""Retargeting real photos' hands to the Schunk SVH, and the learned handover to the posed SVH.
 
     .venv-vision/bin/python benchmarks/photo_retarget.py [--shared ../shared] [--out out/photo_retarget]
-        [--keypoints-cache out/real_grasps/keypoints.npz] [--synthetic N]
+        [--keypoints-cache out/real_grasps/keypoints.npz] [--synthetic N] [--handovers N] [--no-shield]
+        [--choose-prior N]
 
 Photos: every photo of ``real_grasps/labels.json`` (which includes ``real_hands``), with
 MediaPipe's keypoints through ``real_grasps.py``'s loader and cache (left hands
 mirrored; a hand the classifier's keypoint validation rejects counts as not found).
-Each found hand is retargeted; scored: the fingertip residual (mm, after scaling to the
-SVH) per photo, its median and 90th percentile over all fingertips of all found hands,
-and whether the shipped classifier (``GraspClassifier.load_default``) gives the posed
-SVH's keypoints the same topology (argmax) as the photo's, over the photos whose hand is
-found and whose topology it recognises (not "uncertain").
+Each found hand is retarget twice: as is (``hand.retarget.retarget_to_schunk``, no pull,
+"free") and, where the shipped classifier (``GraspClassifier.load_default``) recognises its
+topology (not "uncertain"), as that grasp (``trials.photo_handover.pose_receiver``: the
+least pull towards the topology's waiting posture with which the classifier reads the
+posed SVH as that topology; the receiver of ``demo --photo``). Scored over the found hands
+and over the recognised ones: the fingertip residual (mm; against the hand with each finger
+scaled to the SVH's, and against the hand scaled as a whole), its median and 90th
+percentile over all fingertips, per finger; the posed SVH's topology (argmax) against the
+photo's, and how often the free pose reads as another grasp (which, as which); then, for
+each recognised photo (``--handovers`` N, the first N; default all, 0 to skip), the learned
+handover (the shipped policy, behind the clearance shield unless ``--no-shield``) of the
+topology's object to the posed SVH: how many hold (status SUCCESS).
 
 Before the photos, two checks that need no photo (``--synthetic`` N per topology, 0 to
 skip): the SVH's own keypoints at random postures, scaled by 1.3 and turned by a random
 rotation, retargeted back (keypoint error, joint error); and synthetic human hands of a
-seed the method's choices were not made on (``grasp.training.synthesis``, 2 mm
-observation noise): fingertip residual and the same-topology share. Writes
-``results.json`` into ``--out``; the last printed line is a one-line summary.
+seed nothing was chosen on (``SYNTHETIC_SEED``; ``grasp.training.synthesis``, 2 mm
+observation noise), scored as the photos. ``--choose-prior`` N: the sweep that chose
+``hand.retarget.TEMPLATE_PRIOR_WEIGHT`` (synthetic hands of ``TUNING_SEED``, N per
+topology; a fixed pull for every hand: residual and same-topology share per weight).
+Writes ``results.json`` into ``--out``; the last printed line is a one-line summary.
 """
 
 from __future__ import annotations
@@ -26,6 +36,7 @@ import argparse
 import json
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -40,11 +51,16 @@ from handover_drake.grasp.training.synthesis import (
     synthesize_grasps,
 )
 from handover_drake.grasp.validation import validate_keypoints
-from handover_drake.hand.retarget import retarget_to_schunk
+from handover_drake.hand.retarget import TEMPLATE_PRIOR_WEIGHT, retarget_to_schunk
 from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER, SchunkKinematics
+from handover_drake.trials.photo_handover import pose_receiver
 
-SYNTHETIC_SEED = 7  # not the seed the scaling and the weights were chosen on
+SYNTHETIC_SEED = 7  # scoring only: nothing was chosen on it
+TUNING_SEED = 11  # synthetic hands the retarget's weights were chosen on (--choose-prior)
+PRIOR_SWEEP = (0.0, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 1.0e4)
+SAME_TOPOLOGY_GOAL = 0.9  # the issue's target: TEMPLATE_PRIOR_WEIGHT is the least weight of the sweep reaching it
 SELF_SCALE = 1.3
+SHIELD_MARGIN = 0.001  # m: the demo's and the evaluation's --shield 1
 TIP_NAMES = ("thumb", "index", "middle", "ring", "little")
 
 
@@ -56,12 +72,19 @@ def _pct(x) -> str:
     return "-" if x is None else f"{100 * x:.0f}%"
 
 
-def _stats(tips: np.ndarray) -> dict:
-    """Median and p90 (m) over all fingertips of (N, 5) residuals, and per finger medians."""
+def _share(values) -> float | None:
+    values = list(values)
+    return float(np.mean(values)) if values else None
+
+
+def _stats(tips) -> dict:
+    """Median and p90 (m) over all fingertips of (N, 5) residuals, and per finger medians and p90s."""
+    tips = np.asarray(tips, dtype=float).reshape(-1, 5)
     if tips.size == 0:
-        return {"median_m": None, "p90_m": None, "per_finger_median_m": None}
+        return {"median_m": None, "p90_m": None, "per_finger_median_m": None, "per_finger_p90_m": None}
     return {"median_m": float(np.median(tips)), "p90_m": float(np.percentile(tips, 90)),
-            "per_finger_median_m": dict(zip(TIP_NAMES, np.median(tips, axis=0).tolist()))}
+            "per_finger_median_m": dict(zip(TIP_NAMES, np.median(tips, axis=0).tolist())),
+            "per_finger_p90_m": dict(zip(TIP_NAMES, np.percentile(tips, 90, axis=0).tolist()))}
 
 
 def self_check(n: int, rng: np.random.Generator) -> dict:
@@ -80,22 +103,105 @@ def self_check(n: int, rng: np.random.Generator) -> dict:
             "max_joint_error_rad": {"median": float(np.median(joint_error)), "max": float(np.max(joint_error))}}
 
 
-def synthetic_check(per_topology: int, classifier: GraspClassifier, rng: np.random.Generator) -> dict:
-    """Synthetic human hands: fingertip residual, and the posed SVH's topology against the hand's."""
+def synthetic_hands(per_topology: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(keypoints (6 N, 21, 3), labels (6 N,)) of synthetic human hands, 2 mm observation noise."""
     labels = np.repeat(np.arange(len(TOPOLOGIES)), per_topology)
     persons = sample_persons(per_topology, rng)
     samples = synthesize_grasps(labels, np.tile(np.arange(per_topology), len(TOPOLOGIES)), persons, rng,
                                 obs_noise_m=0.002)
-    results = [retarget_to_schunk(k) for k in samples.keypoints]
-    hand = classifier.predict_proba(samples.keypoints).argmax(axis=1)
-    posed = classifier.predict_proba(np.array([r.keypoints for r in results])).argmax(axis=1)
-    return {"hands": len(labels), **_stats(np.array([r.fingertip_residual_m for r in results])),
-            "same_topology": float(np.mean(posed == hand)), "posed_matches_label": float(np.mean(posed == labels)),
-            "hand_matches_label": float(np.mean(hand == labels))}
+    return samples.keypoints, labels
+
+
+def pose_row(keypoints: np.ndarray, classifier: GraspClassifier) -> dict:
+    """One hand: its topology, the free and the posed (as its recognised grasp) SVH, and their scores."""
+    codes, probabilities, uncertain = classifier.classify(keypoints[None])
+    code = None if uncertain[0] else str(codes[0])
+    start = time.perf_counter()
+    free = retarget_to_schunk(keypoints)
+    free_seconds = time.perf_counter() - start
+    posed = pose_receiver(keypoints, code, classifier.classify) if code is not None else free
+    seconds = time.perf_counter() - start
+    _, p, unc = classifier.classify(np.array([free.keypoints, posed.keypoints]))
+    photo_topology = TOPOLOGIES[int(probabilities[0].argmax())]
+    row = {"photo_topology": photo_topology, "photo_uncertain": bool(uncertain[0]),
+           "photo_p": float(probabilities[0].max()),
+           "free_topology": TOPOLOGIES[int(p[0].argmax())], "free_uncertain": bool(unc[0]),
+           "posed_topology": TOPOLOGIES[int(p[1].argmax())], "posed_uncertain": bool(unc[1]),
+           "posed_p": float(p[1].max()), "prior_weight": float(posed.prior_weight),
+           "accepted": posed.accepted, "scale": posed.scale, "q": posed.q.tolist(), "q_free": free.q.tolist(),
+           "fingertip_residual_m": posed.fingertip_residual_m.tolist(),
+           "fingertip_residual_uniform_m": posed.fingertip_residual_uniform_m.tolist(),
+           "free_fingertip_residual_m": free.fingertip_residual_m.tolist(),
+           "free_fingertip_residual_uniform_m": free.fingertip_residual_uniform_m.tolist(),
+           "residual_per_keypoint_m": posed.residual_per_keypoint_m.tolist(),
+           "seconds_free": free_seconds, "seconds": seconds}
+    row["free_same_topology"] = row["free_topology"] == photo_topology
+    row["same_topology"] = row["posed_topology"] == photo_topology
+    return row
+
+
+def pose_metrics(rows: list[dict]) -> dict:
+    """Totals over found hands (``rows`` with ``found``) and over the recognised ones."""
+    found = [r for r in rows if r.get("found", True)]
+    recognised = [r for r in found if not r["photo_uncertain"]]
+
+    def over(rs: list[dict]) -> dict:
+        return {"hands": len(rs), "posed": _stats([r["fingertip_residual_m"] for r in rs]),
+                "posed_uniform": _stats([r["fingertip_residual_uniform_m"] for r in rs]),
+                "free": _stats([r["free_fingertip_residual_m"] for r in rs]),
+                "free_uniform": _stats([r["free_fingertip_residual_uniform_m"] for r in rs]),
+                "same_topology": _share(r["same_topology"] for r in rs),
+                "free_same_topology": _share(r["free_same_topology"] for r in rs),
+                "seconds_per_retarget": {"free_median": float(np.median([r["seconds_free"] for r in rs])),
+                                         "posed_median": float(np.median([r["seconds"] for r in rs])),
+                                         "posed_max": float(np.max([r["seconds"] for r in rs]))} if rs else None}
+
+    return {"found": over(found), "recognised": {
+        **over(recognised),
+        "reads_as_recognised": _share(bool(r["accepted"]) for r in recognised),
+        "prior_weights": dict(sorted(Counter(f"{r['prior_weight']:g}" for r in recognised).items(),
+                                     key=lambda kv: float(kv[0]))),
+        "free_misreads": dict(Counter(f"{r['photo_topology']}->{r['free_topology']}" for r in recognised
+                                      if not r["free_same_topology"]).most_common())}}
+
+
+def synthetic_check(per_topology: int, classifier: GraspClassifier, rng: np.random.Generator) -> dict:
+    """Synthetic human hands scored as the photos, and the classifier on the hand against the label."""
+    keypoints, labels = synthetic_hands(per_topology, rng)
+    rows = [pose_row(k, classifier) for k in keypoints]
+    hand = np.array([TOPOLOGIES.index(r["photo_topology"]) for r in rows])
+    posed = np.array([TOPOLOGIES.index(r["posed_topology"]) for r in rows])
+    return {**pose_metrics(rows), "hand_matches_label": float(np.mean(hand == labels)),
+            "posed_matches_label": float(np.mean(posed == labels))}
+
+
+def choose_prior(per_topology: int, classifier: GraspClassifier) -> dict:
+    """A fixed pull towards the recognised topology's waiting posture, per weight of ``PRIOR_SWEEP``,
+    on synthetic hands of ``TUNING_SEED``: fingertip residual and same-topology share over the
+    recognised hands; the least weight reaching ``SAME_TOPOLOGY_GOAL``."""
+    keypoints, _ = synthetic_hands(per_topology, np.random.default_rng(TUNING_SEED))
+    codes, probabilities, uncertain = classifier.classify(keypoints)
+    recognised = [i for i in range(len(keypoints)) if not uncertain[i]]
+    sweep = []
+    for weight in PRIOR_SWEEP:
+        results = [retarget_to_schunk(keypoints[i], str(codes[i]), weight) for i in recognised]
+        posed = classifier.predict_proba(np.array([r.keypoints for r in results])).argmax(axis=1)
+        sweep.append({"weight": weight, **_stats([r.fingertip_residual_m for r in results]),
+                      "same_topology": float(np.mean(posed == probabilities[recognised].argmax(axis=1)))})
+    reaching = [s["weight"] for s in sweep if s["same_topology"] >= SAME_TOPOLOGY_GOAL]
+    chosen = min(reaching) if reaching else None
+    print_table(f"--choose-prior: a fixed pull, synthetic hands of seed {TUNING_SEED} ({len(recognised)} recognised)",
+                ["weight", "residual median", "p90", *TIP_NAMES, "same topology"],
+                [[f"{s['weight']:g}", _mm(s["median_m"]), _mm(s["p90_m"]),
+                  *[_mm(v) for v in s["per_finger_median_m"].values()], _pct(s["same_topology"])] for s in sweep])
+    print(f"least weight with same topology >= {_pct(SAME_TOPOLOGY_GOAL)}: {chosen} "
+          f"(hand.retarget.TEMPLATE_PRIOR_WEIGHT = {TEMPLATE_PRIOR_WEIGHT:g})")
+    return {"seed": TUNING_SEED, "hands": len(keypoints), "recognised": len(recognised), "sweep": sweep,
+            "least_weight_reaching_goal": chosen}
 
 
 def photo_rows(records, hands, classifier: GraspClassifier) -> list[dict]:
-    """One row per photo: the photo's and the posed SVH's topology, the residuals, the time."""
+    """One row per photo: found or not, and ``pose_row``'s scores."""
     rows = []
     for record in records:
         row = {"image": record.image, "source": record.source, "label": record.label, "found": False}
@@ -108,54 +214,59 @@ def photo_rows(records, hands, classifier: GraspClassifier) -> list[dict]:
         except ValueError as exc:
             row["rejected"] = str(exc)
             continue
-        start = time.perf_counter()
-        result = retarget_to_schunk(keypoints)
-        seconds = time.perf_counter() - start
-        _, probabilities, uncertain = classifier.classify(np.array([keypoints, result.keypoints]))
-        row.update(found=True, handedness=hand.handedness, seconds=seconds, scale=result.scale,
-                   q=result.q.tolist(), fingertip_residual_m=result.fingertip_residual_m.tolist(),
-                   residual_per_keypoint_m=result.residual_per_keypoint_m.tolist(),
-                   photo_topology=TOPOLOGIES[int(probabilities[0].argmax())], photo_uncertain=bool(uncertain[0]),
-                   posed_topology=TOPOLOGIES[int(probabilities[1].argmax())], posed_uncertain=bool(uncertain[1]),
-                   photo_p=float(probabilities[0].max()), posed_p=float(probabilities[1].max()))
-        row["same_topology"] = row["photo_topology"] == row["posed_topology"]
+        row.update(found=True, handedness=hand.handedness, **pose_row(keypoints, classifier))
     return rows
 
 
-def photo_metrics(rows: list[dict]) -> dict:
-    """Totals over the rows of ``photo_rows``."""
-    found = [r for r in rows if r["found"]]
-    recognised = [r for r in found if not r["photo_uncertain"]]
-    grasp = [r for r in recognised if r["label"] != "none"]
-    share = (lambda rs: float(np.mean([r["same_topology"] for r in rs])) if rs else None)
-    return {"photos": len(rows), "found": len(found), "recognised": len(recognised),
-            **_stats(np.array([r["fingertip_residual_m"] for r in found]).reshape(-1, 5)),
-            "same_topology_recognised": share(recognised), "same_topology_recognised_grasp_labels": share(grasp),
-            "grasp_labelled_recognised": len(grasp), "same_topology_found": share(found),
-            "seconds_per_retarget": {"median": float(np.median([r["seconds"] for r in found])) if found else None,
-                                     "max": float(np.max([r["seconds"] for r in found])) if found else None}}
+def run_handovers(rows: list[dict], limit: int | None, shield: bool) -> dict:
+    """The learned handover to the posed SVH of each recognised photo (the first ``limit``)."""
+    from handover_drake.control.clearance_shield import ClearanceShield
+    from handover_drake.rl.run_folder import load_shipped_policy
+    from handover_drake.trials.photo_handover import hand_over_to_posed_hand
+
+    policy = load_shipped_policy()
+    guard = ClearanceShield(margin=SHIELD_MARGIN) if shield else None
+    chosen = [r for r in rows if r["found"] and not r["photo_uncertain"]][:limit]
+    started = time.perf_counter()
+    for i, row in enumerate(chosen):
+        start = time.perf_counter()
+        outcome, _, _ = hand_over_to_posed_hand(np.array(row["q"]), row["photo_topology"], policy, guard)
+        row["handover"] = {**outcome.as_dict(), "wall_time_s": time.perf_counter() - start}
+        print(f"  handover {i + 1}/{len(chosen)} {Path(row['image']).name} ({row['photo_topology']}): "
+              f"{outcome.status} in {row['handover']['wall_time_s']:.1f} s", flush=True)
+    statuses = Counter(str(r["handover"]["status"]) for r in chosen)
+    return {"trials": len(chosen), "held": statuses.get("SUCCESS", 0),
+            "hold_rate": statuses.get("SUCCESS", 0) / len(chosen) if chosen else None,
+            "statuses": dict(statuses), "shield": shield, "wall_time_s": time.perf_counter() - started}
 
 
-def print_photos(rows: list[dict], metrics: dict) -> None:
-    """The per-photo table and the totals."""
-    print_table("photos (found hands; residuals in mm after scaling; topology argmax, '?' = uncertain)",
-                ["image", "label", "photo", "posed SVH", "same", "scale", *TIP_NAMES, "ms"],
-                [[Path(r["image"]).name, r["label"], r["photo_topology"] + "?" * r["photo_uncertain"],
-                  r["posed_topology"] + "?" * r["posed_uncertain"], "yes" if r["same_topology"] else "no",
-                  f"{r['scale']:.2f}", *[_mm(x) for x in r["fingertip_residual_m"]], f"{1e3 * r['seconds']:.0f}"]
-                 for r in rows if r["found"]])
-    m = metrics
-    print_table("photos, totals", ["measure", "value"], [
-        ["photos / hands found / topology recognised", f"{m['photos']} / {m['found']} / {m['recognised']}"],
-        ["fingertip residual median / p90 (mm)", f"{_mm(m['median_m'])} / {_mm(m['p90_m'])}"],
-        ["per finger median (mm) thumb..little",
-         " ".join(_mm(v) for v in (m["per_finger_median_m"] or {}).values())],
-        ["same topology, recognised photos", f"{_pct(m['same_topology_recognised'])} of {m['recognised']}"],
-        ["same topology, recognised with a grasp label",
-         f"{_pct(m['same_topology_recognised_grasp_labels'])} of {m['grasp_labelled_recognised']}"],
-        ["same topology, all found hands", f"{_pct(m['same_topology_found'])} of {m['found']}"],
-        ["seconds per retarget median / max",
-         f"{m['seconds_per_retarget']['median']:.3f} / {m['seconds_per_retarget']['max']:.3f}" if m["found"] else "-"],
+def print_poses(title: str, m: dict) -> None:
+    """The residual and topology totals of ``pose_metrics``."""
+    rows = []
+    for group in ("found", "recognised"):
+        g = m[group]
+        if not g["hands"]:
+            continue
+        for key, name in (("free", "free"), ("posed", "posed"), ("free_uniform", "free, uniform scale"),
+                          ("posed_uniform", "posed, uniform scale")):
+            s = g[key]
+            rows.append([f"{group} ({g['hands']}): {name}", _mm(s["median_m"]), _mm(s["p90_m"]),
+                         *[f"{_mm(s['per_finger_median_m'][f])}/{_mm(s['per_finger_p90_m'][f])}" for f in TIP_NAMES]])
+    print_table(f"{title}: fingertip residual, mm (median / p90; per finger median/p90)",
+                ["hands: pose", "median", "p90", *TIP_NAMES], rows)
+    r = m["recognised"]
+    print_table(f"{title}: the posed SVH's topology against the hand's", ["measure", "value"], [
+        ["same topology, recognised: free / posed",
+         f"{_pct(r['free_same_topology'])} / {_pct(r['same_topology'])} of {r['hands']}"],
+        ["same topology, all found: free / posed",
+         f"{_pct(m['found']['free_same_topology'])} / {_pct(m['found']['same_topology'])} of {m['found']['hands']}"],
+        ["posed reads as the recognised grasp (not uncertain)", _pct(r["reads_as_recognised"])],
+        ["pull used (weight: hands)", " ".join(f"{w}: {n}" for w, n in r["prior_weights"].items())],
+        ["free pose read as another grasp (hand -> SVH: n)",
+         " ".join(f"{k}: {n}" for k, n in r["free_misreads"].items()) or "-"],
+        ["seconds per retarget, free median / posed median / max",
+         "-" if r["seconds_per_retarget"] is None else
+         "{free_median:.3f} / {posed_median:.3f} / {posed_max:.3f}".format(**r["seconds_per_retarget"])],
     ])
 
 
@@ -165,43 +276,65 @@ def main(argv: list[str] | None = None) -> int:
     parser.set_defaults(out=Path("out/photo_retarget"), keypoints_cache=Path("out/real_grasps/keypoints.npz"))
     parser.add_argument("--synthetic", type=int, default=10,
                         help="synthetic hands per topology and SVH self-checks / 3 (0: photos only; default 10)")
+    parser.add_argument("--handovers", type=int, default=-1,
+                        help="learned handovers to the posed SVH of the first N recognised photos (default -1: all; "
+                             "0: none)")
+    parser.add_argument("--no-shield", action="store_true", help="the handovers without the clearance shield")
+    parser.add_argument("--choose-prior", type=int, default=0, metavar="N",
+                        help="also the sweep that chose the fixed prior weight, N synthetic hands per topology")
     args = parser.parse_args(argv)
-    if args.synthetic < 0:
-        parser.error(f"--synthetic must be >= 0, got {args.synthetic}")
+    if args.synthetic < 0 or args.choose_prior < 0:
+        parser.error("--synthetic and --choose-prior must be >= 0")
     try:
         records, hands = load_hands(args)
     except (SetupError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    started = time.perf_counter()
     classifier = GraspClassifier.load_default()
     results: dict = {"shared": str(args.shared)}
+    if args.choose_prior:
+        results["choose_prior"] = choose_prior(args.choose_prior, classifier)
     if args.synthetic:
         rng = np.random.default_rng(SYNTHETIC_SEED)
-        results["self"] = self_check(3 * args.synthetic, rng)
-        results["synthetic"] = synthetic_check(args.synthetic, classifier, rng)
-        s, h = results["self"], results["synthetic"]
+        results["self"] = s = self_check(3 * args.synthetic, rng)
+        results["synthetic"] = h = synthetic_check(args.synthetic, classifier, rng)
         print_table("no photo needed", ["check", "result"], [
             [f"SVH's own keypoints x{SELF_SCALE}, rotated ({s['postures']} postures): max keypoint error",
              f"median {_mm(s['max_keypoint_error_m']['median'])} mm, max {_mm(s['max_keypoint_error_m']['max'])} mm"],
             ["  max joint error", (f"median {s['max_joint_error_rad']['median']:.3f} rad, "
                                    f"max {s['max_joint_error_rad']['max']:.3f} rad")],
-            [f"synthetic hands ({h['hands']}): fingertip residual median / p90",
-             f"{_mm(h['median_m'])} / {_mm(h['p90_m'])} mm"],
-            ["  same topology posed SVH vs hand", _pct(h["same_topology"])],
-            ["  classifier right on the hand / on the posed SVH",
-             f"{_pct(h['hand_matches_label'])} / {_pct(h['posed_matches_label'])}"],
-        ])
+            [f"synthetic hands (seed {SYNTHETIC_SEED}): classifier right on the hand / on the posed SVH",
+             f"{_pct(h['hand_matches_label'])} / {_pct(h['posed_matches_label'])}"]])
+        print_poses(f"synthetic hands (seed {SYNTHETIC_SEED})", h)
     rows = photo_rows(records, hands, classifier)
-    metrics = photo_metrics(rows)
-    results.update(photos=metrics, per_photo=rows)
+    metrics = {"photos": len(rows), **pose_metrics(rows)}
+    print_table("photos (found hands; residuals in mm against the per-finger scaled hand; '?' = uncertain)",
+                ["image", "label", "photo", "free SVH", "posed SVH", "pull", "scale", *TIP_NAMES, "ms"],
+                [[Path(r["image"]).name, r["label"], r["photo_topology"] + "?" * r["photo_uncertain"],
+                  r["free_topology"] + "?" * r["free_uncertain"], r["posed_topology"] + "?" * r["posed_uncertain"],
+                  f"{r['prior_weight']:g}", f"{r['scale']:.2f}", *[_mm(x) for x in r["fingertip_residual_m"]],
+                  f"{1e3 * r['seconds']:.0f}"] for r in rows if r["found"]])
+    print_poses(f"photos ({metrics['photos']}, {metrics['found']['hands']} hands found)", metrics)
+    if args.handovers:
+        print(f"\nlearned handovers to the posed SVH{'' if args.no_shield else ', behind the clearance shield'}:")
+        metrics["handovers"] = run_handovers(rows, None if args.handovers < 0 else args.handovers,
+                                             not args.no_shield)
+        ho = metrics["handovers"]
+        print_table("handovers to the posed SVH, recognised photos", ["measure", "value"], [
+            ["held (SUCCESS) / trials", f"{ho['held']} / {ho['trials']} ({_pct(ho['hold_rate'])})"],
+            ["statuses", " ".join(f"{k}: {n}" for k, n in ho["statuses"].items())],
+            ["wall time (s)", f"{ho['wall_time_s']:.0f}"]])
+    results.update(photos=metrics, per_photo=rows, wall_time_s=time.perf_counter() - started)
     write_text_atomic(args.out / "results.json", json.dumps(results, indent=1) + "\n")
-    print_photos(rows, metrics)
     print(f"\nwrote {args.out / 'results.json'}")
-    m = metrics
-    print(f"photo_retarget: {m['found']}/{m['photos']} hands found, {m['recognised']} recognised; fingertip residual "
-          f"median {_mm(m['median_m'])} mm, p90 {_mm(m['p90_m'])} mm; same topology "
-          f"{_pct(m['same_topology_recognised'])} of recognised; "
-          f"{1e3 * (m['seconds_per_retarget']['median'] or 0):.0f} ms per retarget")
+    found, rec, ho = metrics["found"], metrics["recognised"], metrics.get("handovers")
+    print(f"photo_retarget: {found['hands']}/{len(rows)} hands found, {rec['hands']} recognised; fingertip residual "
+          f"(per-finger scaled) median {_mm(rec['posed']['median_m'])} mm, p90 {_mm(rec['posed']['p90_m'])} mm "
+          f"(recognised, posed); same topology {_pct(rec['same_topology'])} of recognised "
+          f"({_pct(rec['free_same_topology'])} without the pull); "
+          + (f"{ho['held']}/{ho['trials']} handovers held; " if ho else "handovers not run; ")
+          + f"{results['wall_time_s']:.0f} s")
     return 0
 
 

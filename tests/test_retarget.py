@@ -1,6 +1,9 @@
-"""Retargeting hand keypoints to the Schunk SVH: its own keypoints come back, bad input is refused."""
+"""Retargeting hand keypoints to the Schunk SVH: its own keypoints come back, each finger is scaled
+to the SVH's, the pull towards a topology's waiting posture, bad input is refused."""
 
 from __future__ import annotations
+
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -10,8 +13,15 @@ from handover_drake.grasp.training.synthesis import (
     sample_persons,
     synthesize_grasps,
 )
-from handover_drake.hand.retarget import retarget_to_schunk
+from handover_drake.hand.keypoints import FINGER_CHAINS, WRIST
+from handover_drake.hand.retarget import (
+    PRIOR_LADDER,
+    retarget_to_schunk,
+    retarget_to_schunk_as,
+    scale_fingers_to,
+)
 from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER, SchunkKinematics
+from handover_drake.hand.schunk_postures import WAITING_POSTURES
 
 
 @pytest.fixture(scope="module")
@@ -44,19 +54,78 @@ def test_scaled_rotated_copy_comes_back(kinematics):
         assert result.scale == pytest.approx(1 / 1.4)
         assert result.residual_per_keypoint_m.max() < 0.003
         assert np.abs(result.q - q_true).max() < 0.05
-        # The target is the input moved onto the SVH's palm: its shape is the input's, scaled.
-        distances = np.linalg.norm(result.target[:, None] - result.target[None], axis=-1)
+        # The uniform target is the input moved onto the SVH's palm: its shape is the input's, scaled;
+        # the per-finger target of an SVH copy is the SVH's own keypoints.
+        distances = np.linalg.norm(result.target_uniform[:, None] - result.target_uniform[None], axis=-1)
         np.testing.assert_allclose(1.4 * distances, np.linalg.norm(keypoints[:, None] - keypoints[None], axis=-1),
                                    atol=1e-9)
+        np.testing.assert_allclose(result.target, kinematics.keypoints(q_true), atol=1e-9)
+
+
+def _human_hand(seed: int = 3, label: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return synthesize_grasps(np.array([label]), np.array([0]), sample_persons(1, rng), rng).keypoints[0]
 
 
 def test_a_human_hand_gets_a_posture_within_the_limits():
-    rng = np.random.default_rng(3)
-    hand = synthesize_grasps(np.array([0]), np.array([0]), sample_persons(1, rng), rng).keypoints[0]
-    result = retarget_to_schunk(hand)
+    result = retarget_to_schunk(_human_hand())
     assert np.all(result.q >= SCHUNK_LOWER) and np.all(result.q <= SCHUNK_UPPER)
     assert np.all(np.isfinite(result.residual_per_keypoint_m))
-    assert np.median(result.fingertip_residual_m) < 0.03
+    assert np.median(result.fingertip_residual_m) < 0.015
+    # against the per-finger scaled hand the SVH's proportions no longer count: a smaller residual
+    assert np.median(result.fingertip_residual_m) < np.median(result.fingertip_residual_uniform_m)
+    assert result.topology is None and result.prior_weight == 0.0 and result.accepted is None
+
+
+def test_each_finger_keeps_its_directions_and_gets_the_svh_lengths(kinematics):
+    rest = kinematics.keypoints(np.zeros(9))
+    result = retarget_to_schunk(_human_hand())
+    target, uniform = result.target, result.target_uniform
+    np.testing.assert_allclose(target[WRIST], rest[WRIST], atol=1e-12)
+    for chain in FINGER_CHAINS.values():
+        np.testing.assert_allclose(target[chain[0]], rest[chain[0]], atol=1e-12)
+        for parent, child in pairwise(chain):
+            bone, hand_bone = target[child] - target[parent], uniform[child] - uniform[parent]
+            assert np.linalg.norm(bone) == pytest.approx(np.linalg.norm(rest[child] - rest[parent]))
+            np.testing.assert_allclose(bone / np.linalg.norm(bone), hand_bone / np.linalg.norm(hand_bone), atol=1e-9)
+    # a zero-length bone takes the reference's direction
+    collapsed = rest.copy()
+    collapsed[8] = collapsed[7]
+    np.testing.assert_allclose(scale_fingers_to(collapsed, rest)[8], rest[8], atol=1e-12)
+
+
+def test_a_strong_pull_gives_the_topologys_waiting_posture():
+    hand = _human_hand()
+    free = retarget_to_schunk(hand)
+    pulled = retarget_to_schunk(hand, "wt", prior_weight=1.0e6)
+    assert pulled.topology == "wt" and pulled.prior_weight == 1.0e6
+    assert np.abs(pulled.q - WAITING_POSTURES["wt"]).max() < 0.01
+    assert np.abs(free.q - WAITING_POSTURES["wt"]).max() > 0.1
+    # no weight, no pull
+    unpulled = retarget_to_schunk(hand, "wt", prior_weight=0.0)
+    assert unpulled.topology is None
+    np.testing.assert_allclose(unpulled.q, free.q, atol=1e-6)
+
+
+def test_the_least_accepted_pull_is_used():
+    hand = _human_hand()
+    target = WAITING_POSTURES["rp"]
+    kinematics = SchunkKinematics()
+    template = kinematics.keypoints(target)
+    seen: list[float] = []
+
+    def near_template(keypoints):  # accepts a posed hand within 1 cm of the template everywhere
+        seen.append(1.0)
+        return np.linalg.norm(keypoints - template, axis=1).max() < 0.01
+
+    result = retarget_to_schunk_as(hand, "rp", near_template)
+    assert result.accepted and 1 < len(seen) <= len(PRIOR_LADDER)
+    assert result.prior_weight == PRIOR_LADDER[len(seen) - 1]
+    assert np.linalg.norm(result.keypoints - template, axis=1).max() < 0.01
+    first = retarget_to_schunk_as(hand, "rp", lambda keypoints: True)
+    assert first.accepted and first.prior_weight == 0.0
+    never = retarget_to_schunk_as(hand, "rp", lambda keypoints: False, prior_weights=(0.0, 10.0))
+    assert never.accepted is False and never.prior_weight == 10.0
 
 
 @pytest.mark.parametrize("bad, message", [
@@ -68,6 +137,16 @@ def test_a_human_hand_gets_a_posture_within_the_limits():
 def test_bad_input_is_a_value_error(kinematics, bad, message):
     with pytest.raises(ValueError, match=message):
         retarget_to_schunk(bad)
+
+
+def test_an_unknown_topology_or_a_negative_weight_is_a_value_error(kinematics):
+    keypoints = kinematics.keypoints(np.zeros(9))
+    with pytest.raises(ValueError, match="topology"):
+        retarget_to_schunk(keypoints, "xx")
+    with pytest.raises(ValueError, match="prior_weight"):
+        retarget_to_schunk(keypoints, "wc", prior_weight=-1.0)
+    with pytest.raises(ValueError, match="empty"):
+        retarget_to_schunk_as(keypoints, "wc", lambda k: False, prior_weights=())
 
 
 def test_one_nan_or_a_flat_palm_is_refused(kinematics):

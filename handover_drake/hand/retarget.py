@@ -1,32 +1,50 @@
 """Retargeting a human right hand's 21 keypoints to the Schunk SVH's 9 actuated joints.
 
-``retarget_to_schunk(keypoints_right)`` poses the SVH like the given hand:
+``retarget_to_schunk(keypoints_right, topology=None)`` poses the SVH like the given hand:
 
-1. **Scale and align.** The hand is scaled to the SVH's size by its finger length (the
-   mean over index..little of the bone lengths MCP -> PIP -> DIP -> tip, which does not
-   depend on the posture; the SVH's fingers are short for its palm, and a palm-based scale
-   puts the extended fingertips of a hand with longer fingers out of its reach), then rotated
-   and translated onto the SVH in ``base_link`` by a least-squares rigid fit of the palm
-   points (wrist and the four finger MCPs, which do not move on the SVH).
-2. **Inverse kinematics.** Drake's ``InverseKinematics`` on the SVH's own plant (base
+1. **Align.** The hand is scaled by its finger length (the mean over index..little of the
+   bone lengths MCP -> PIP -> DIP -> tip) and rotated and translated onto the SVH in
+   ``base_link`` by a least-squares rigid fit of the palm points (wrist and the four finger
+   MCPs, which do not move on the SVH).
+2. **Scale each finger to the SVH's (the target).** Each finger and the thumb is rebuilt
+   from the SVH's own base keypoint (finger MCP, thumb CMC; fixed on the SVH): every bone
+   keeps the aligned hand's direction and gets the length of the SVH's bone (constant on
+   the SVH). The target's shape is the hand's (its bone directions), its size the SVH's; the
+   wrist and the bases are the SVH's own. ``residual_per_keypoint_m`` is measured against
+   this target, so it is what the SVH's 9 coupled joints cannot reproduce of the hand's
+   posture, not the difference between a human hand's and the SVH's proportions (the
+   residual against the uniformly scaled hand, ``target_uniform``, is reported beside it).
+3. **Inverse kinematics.** Drake's ``InverseKinematics`` on the SVH's own plant (base
    welded; the 10 coupled joints held by the plant's coupler constraints through
    ``AddMultibodyPlantConstraints``, every joint within its limits) minimises a weighted
-   sum of squared keypoint position errors over the keypoints off the palm (the thumb CMC
-   left out: it sits 4 cm further out on the SVH than on a human hand) and of
-   ``1 - cos(angle)`` between each of the 15 finger and thumb bones and the hand's, from
-   every waiting posture template (``schunk_postures.WAITING_POSTURES``) as the initial
-   guess; the lowest cost wins (SNOPT where pydrake has it, else another solver ``Solve``
-   picks).
+   sum of squared keypoint position errors to the target (the 16 keypoints off the palm
+   and the thumb's base) and of ``1 - cos(angle)`` between each of the 15 finger and thumb
+   bones and the target's; with ``topology`` (the grasp the hand is recognised as) plus a
+   quadratic cost ``prior_weight * |q - WAITING_POSTURES[topology]|^2`` on the 9 actuated
+   joints. Every waiting posture template is an initial guess; the lowest cost wins (SNOPT
+   where pydrake has it, else another solver ``Solve`` picks).
+4. **As the recognised grasp** (``retarget_to_schunk_as``): the SVH's coupled joints cannot
+   copy every human finger pose, and a close copy can read as another grasp to the grasp
+   classifier (on synthetic hands about one in five does: mostly the thumb, which the SVH's
+   two thumb joints follow worst, and the wraps wc/wh/rc/wp, which differ by a few degrees
+   of flexion and spread). No single pull does both: on synthetic hands the posed SVH reads
+   as the hand's grasp in 97 % only from ``prior_weight`` 300, at 17 mm fingertip residual
+   (5 mm without the pull). So the pull is raised along ``PRIOR_LADDER`` (0 first) until a
+   caller's check (e.g. the classifier) accepts the posed hand: each hand gets the least
+   pull that makes it the recognised grasp.
 
-The scaling and the weights were chosen on synthetic human hands
-(``grasp.training.synthesis``) and the SVH's own keypoints, never on real photos. One
-call takes 0.1-0.2 s on a loaded 2-core CPU (six SNOPT solves), the first another 0.3 s
-to build the plant.
+The position and direction weights and ``TEMPLATE_PRIOR_WEIGHT`` were chosen on synthetic
+human hands (``grasp.training.synthesis``, seed ``TUNING_SEED`` of
+``benchmarks/photo_retarget.py``, not its scoring seed; ``--choose-prior`` prints the sweep)
+and the SVH's own keypoints, never on real photos; ``PRIOR_LADDER`` is a geometric ladder
+from no pull to one that gives the template itself, fitted to nothing. One solve takes
+0.05-0.2 s on a 2-core CPU (six SNOPT starts), the first another 0.3 s to build the plant.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from itertools import pairwise
 
@@ -55,19 +73,27 @@ from handover_drake.hand.schunk import (
     set_schunk_posture,
 )
 from handover_drake.hand.schunk_postures import WAITING_POSTURES
+from handover_drake.hand.topologies import get_topology
 
 # Cost weights: per square metre of keypoint position error (fingers, thumb), and per unit of
-# (1 - cos) of a bone's angle (fingers, thumb).
+# (1 - cos) of a bone's angle (fingers, thumb); chosen on synthetic hands (module docstring):
+# ten times more or less direction weight, or a tenth of the position weight, all gave a
+# larger residual and fewer posed hands of the hand's grasp.
 FINGER_POSITION_WEIGHT: float = 1.0e4
 THUMB_POSITION_WEIGHT: float = 3.0e3
 FINGER_DIRECTION_WEIGHT: float = 10.0
 THUMB_DIRECTION_WEIGHT: float = 10.0
+# Per square radian of an actuated joint's distance from the topology's waiting posture: the
+# least weight of the sweep (0, 1, 3, 10, 30, 100, 300, 1000, 1e4) at which the posed SVH reads
+# as the synthetic hand's grasp in >= 90 % (synthetic hands, TUNING_SEED; module docstring).
+TEMPLATE_PRIOR_WEIGHT: float = 300.0
+# The pulls ``retarget_to_schunk_as`` tries in turn.
+PRIOR_LADDER: tuple[float, ...] = (0.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 1.0e4)
 
 PALM_POINTS: tuple[int, ...] = (WRIST, *(KEYPOINT_INDEX[f"{f}_mcp"] for f in ("index", "middle", "ring", "little")))
 _LONG_FINGERS: tuple[tuple[int, ...], ...] = tuple(FINGER_CHAINS[f] for f in FINGER_NAMES if f != "thumb")
-_POSITION_POINTS: tuple[int, ...] = tuple(
-    k for k in range(NUM_KEYPOINTS) if k not in PALM_POINTS and k != KEYPOINT_INDEX["thumb_cmc"]
-)
+_BASES: tuple[int, ...] = (WRIST, *(chain[0] for chain in FINGER_CHAINS.values()))
+_POSITION_POINTS: tuple[int, ...] = tuple(k for k in range(NUM_KEYPOINTS) if k not in _BASES)
 # Bones along each finger and the thumb (parent, child): on the SVH each runs along the parent frame's +x.
 _FINGER_BONES: tuple[tuple[int, int], ...] = tuple(
     pair for chain in FINGER_CHAINS.values() for pair in pairwise(chain)
@@ -83,31 +109,67 @@ class RetargetResult:
     """The SVH posed like a hand.
 
     ``q`` (9,): actuated joint angles, driver order (``SCHUNK_ACTUATED_JOINTS``), within
-    ``SCHUNK_LOWER``/``SCHUNK_UPPER``; ``keypoints`` (21, 3): the SVH's keypoints at ``q``
-    and ``target`` (21, 3): the hand's keypoints scaled and aligned, both in ``base_link``
-    (m); ``residual_per_keypoint_m`` (21,): their distances; ``fingertip_residual_m`` (5,):
-    those of the tips, thumb..little; ``scale``: SVH size / hand size; ``cost``: the
-    optimum's cost; ``success``: whether the solver reported success.
+    ``SCHUNK_LOWER``/``SCHUNK_UPPER``; ``keypoints`` (21, 3): the SVH's keypoints at ``q``;
+    ``target`` (21, 3): the hand aligned and each finger scaled to the SVH's (module
+    docstring); ``target_uniform`` (21, 3): the hand aligned and scaled as a whole, all in
+    ``base_link`` (m); ``residual_per_keypoint_m`` (21,): distances of ``keypoints`` to
+    ``target``; ``fingertip_residual_m`` (5,): those of the tips, thumb..little;
+    ``fingertip_residual_uniform_m`` (5,): the tips' distances to ``target_uniform``;
+    ``scale``: SVH finger length / hand finger length; ``topology`` and ``prior_weight``: the
+    waiting posture the prior pulled towards and how hard (None and 0: no prior); ``cost``:
+    the optimum's cost; ``success``: whether the solver reported success; ``accepted``:
+    ``retarget_to_schunk_as``'s check on the posed keypoints (None where none was made).
     """
 
     q: np.ndarray
     keypoints: np.ndarray
     target: np.ndarray
+    target_uniform: np.ndarray
     residual_per_keypoint_m: np.ndarray
     fingertip_residual_m: np.ndarray
+    fingertip_residual_uniform_m: np.ndarray
     scale: float
+    topology: str | None
+    prior_weight: float
     cost: float
     success: bool
+    accepted: bool | None = None
 
 
-def retarget_to_schunk(keypoints_right) -> RetargetResult:
+def retarget_to_schunk(keypoints_right, topology: str | None = None,
+                       prior_weight: float = TEMPLATE_PRIOR_WEIGHT) -> RetargetResult:
     """The SVH posture whose keypoints best match ``keypoints_right`` (21, 3), metres, any frame.
 
     ``keypoints_right`` is a right hand in the ``KEYPOINT_NAMES`` order (mirror a left
-    hand first). ValueError for any other shape, NaN or inf, or a degenerate hand (zero
-    finger length, or palm points nearly on one line).
+    hand first). ``topology``: the code of the grasp the hand is recognised as, or None;
+    with a code the posture is pulled towards that topology's waiting posture with
+    ``prior_weight`` (per rad^2; 0 switches the pull off). ValueError for any other shape,
+    NaN or inf, a degenerate hand (zero finger length, or palm points nearly on one line),
+    an unknown topology or a negative weight.
     """
-    return _retargeter().retarget(_validated(keypoints_right))
+    if topology is not None:
+        topology = get_topology(topology).code
+    if not prior_weight >= 0.0:
+        raise ValueError(f"prior_weight must be >= 0, got {prior_weight}")
+    return _retargeter().retarget(_validated(keypoints_right), topology, float(prior_weight))
+
+
+def retarget_to_schunk_as(keypoints_right, topology: str, accept: Callable[[np.ndarray], bool],
+                          prior_weights: Sequence[float] = PRIOR_LADDER) -> RetargetResult:
+    """The SVH posed like ``keypoints_right`` with the least pull towards ``topology``'s waiting
+    posture that makes ``accept(posed keypoints (21, 3))`` true: ``retarget_to_schunk`` with each
+    of ``prior_weights`` in turn (increasing), the first accepted result (``accepted`` True), or the
+    last weight's if none is (``accepted`` False). E.g. ``accept`` is "the grasp classifier reads
+    the posed SVH as ``topology``", so that the receiver presents the grasp the hand was
+    recognised as, as close to the hand as that allows."""
+    result = None
+    for weight in prior_weights:
+        result = retarget_to_schunk(keypoints_right, topology, weight)
+        if accept(result.keypoints):
+            return replace(result, accepted=True)
+    if result is None:
+        raise ValueError("prior_weights is empty")
+    return replace(result, accepted=False)
 
 
 def _validated(keypoints) -> np.ndarray:
@@ -139,6 +201,21 @@ def _rigid_fit(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.n
     return R, mu_t - R @ mu_s
 
 
+def scale_fingers_to(aligned: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``aligned`` (21, 3) with the wrist and each finger's base at ``reference``'s (21, 3) and
+    every finger bone ``aligned``'s direction with ``reference``'s length (a zero-length bone
+    takes ``reference``'s direction)."""
+    out = reference.copy()
+    for chain in FINGER_CHAINS.values():
+        for parent, child in pairwise(chain):
+            bone = reference[child] - reference[parent]
+            direction = aligned[child] - aligned[parent]
+            if np.linalg.norm(direction) <= 1e-9:
+                direction = bone
+            out[child] = out[parent] + np.linalg.norm(bone) * direction / np.linalg.norm(direction)
+    return out
+
+
 class _Retargeter:
     """The SVH's plant and the fixed parts of the problem, built once."""
 
@@ -148,8 +225,10 @@ class _Retargeter:
         self.plant = plant
         self.base = plant.GetFrameByName(SCHUNK_BASE_LINK, self.kinematics.model_instance)
         self.frames = [plant.GetFrameByName(name, self.kinematics.model_instance) for name in SCHUNK_KEYPOINT_FRAMES]
-        self.palm = self.kinematics.keypoints(np.zeros(len(SCHUNK_ACTUATED_JOINTS)))[list(PALM_POINTS)]
-        self.length = _finger_length(self.kinematics.keypoints(np.zeros(len(SCHUNK_ACTUATED_JOINTS))))
+        # The SVH's bone lengths and its wrist, MCPs and thumb CMC do not depend on the posture.
+        self.rest = self.kinematics.keypoints(np.zeros(len(SCHUNK_ACTUATED_JOINTS)))
+        self.palm = self.rest[list(PALM_POINTS)]
+        self.length = _finger_length(self.rest)
         joints = [plant.GetJointByName(name, self.kinematics.model_instance) for name in SCHUNK_ACTUATED_JOINTS]
         self.actuated_index = np.array([joint.position_start() for joint in joints])
         self.starts = [self._full_positions(q) for q in WAITING_POSTURES.values()]
@@ -159,30 +238,38 @@ class _Retargeter:
         set_schunk_posture(self.plant, context, self.kinematics.model_instance, q_actuated)
         return self.plant.GetPositions(context)
 
-    def retarget(self, keypoints: np.ndarray) -> RetargetResult:
+    def retarget(self, keypoints: np.ndarray, topology: str | None, prior_weight: float) -> RetargetResult:
         scale = self.length / _finger_length(keypoints)
         scaled = scale * keypoints
         R, t = _rigid_fit(scaled[list(PALM_POINTS)], self.palm)
-        target = scaled @ R.T + t
-        q_full, cost, success = self._solve(target)
+        uniform = scaled @ R.T + t
+        target = scale_fingers_to(uniform, self.rest)
+        prior = None if topology is None or prior_weight == 0.0 else WAITING_POSTURES[topology]
+        q_full, cost, success = self._solve(target, prior, prior_weight)
         q = np.clip(q_full[self.actuated_index], SCHUNK_LOWER, SCHUNK_UPPER)
         posed = self.kinematics.keypoints(q)
         residual = np.linalg.norm(posed - target, axis=1)
-        return RetargetResult(q=q, keypoints=posed, target=target, residual_per_keypoint_m=residual,
-                              fingertip_residual_m=residual[_TIPS], scale=float(scale), cost=cost, success=success)
+        return RetargetResult(q=q, keypoints=posed, target=target, target_uniform=uniform,
+                              residual_per_keypoint_m=residual, fingertip_residual_m=residual[_TIPS],
+                              fingertip_residual_uniform_m=np.linalg.norm(posed[_TIPS] - uniform[_TIPS], axis=1),
+                              scale=float(scale), topology=topology if prior is not None else None,
+                              prior_weight=prior_weight if prior is not None else 0.0, cost=cost, success=success)
 
-    def _solve(self, target: np.ndarray) -> tuple[np.ndarray, float, bool]:
+    def _solve(self, target: np.ndarray, prior: np.ndarray | None,
+               prior_weight: float) -> tuple[np.ndarray, float, bool]:
         """The plant's positions (19,) of the lowest cost over the starts, the cost, the solver's success."""
         ik = InverseKinematics(self.plant, with_joint_limits=True)
-        AddMultibodyPlantConstraints(self.plant, ik.q(), ik.get_mutable_prog(), ik.context())
+        prog = ik.get_mutable_prog()
+        AddMultibodyPlantConstraints(self.plant, ik.q(), prog, ik.context())
         for k in _POSITION_POINTS:
             ik.AddPositionCost(self.base, target[k], self.frames[k], np.zeros(3), _POSITION_WEIGHTS[k] * np.eye(3))
         for parent, child in _FINGER_BONES:
-            direction = target[child] - target[parent]
             weight = THUMB_DIRECTION_WEIGHT if child in FINGER_CHAINS["thumb"] else FINGER_DIRECTION_WEIGHT
-            if np.linalg.norm(direction) > 1e-9:
-                ik.AddAngleBetweenVectorsCost(self.base, direction, self.frames[parent], np.array([1.0, 0.0, 0.0]),
-                                              weight)
+            ik.AddAngleBetweenVectorsCost(self.base, target[child] - target[parent], self.frames[parent],
+                                          np.array([1.0, 0.0, 0.0]), weight)
+        if prior is not None:
+            actuated = ik.q()[self.actuated_index]
+            prog.AddQuadraticErrorCost(prior_weight * np.eye(len(actuated)), prior, actuated)
         best = min((Solve(ik.prog(), start) for start in self.starts), key=lambda result: result.get_optimal_cost())
         return best.GetSolution(ik.q()), float(best.get_optimal_cost()), bool(best.is_success())
 

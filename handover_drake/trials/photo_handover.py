@@ -2,13 +2,15 @@
 
 ``hand_over_to_photo``: the photo's 21 keypoints (a detector backend, e.g. MediaPipe) -> the
 grasp topology (``grasp.recognition``; an uncertain grasp gets no handover) -> the Schunk
-SVH posed like that hand (``hand.retarget.retarget_to_schunk``: its 9 joints fitted to the
-keypoints, scaled to the SVH) -> the learned handover to that hand in one Diagram
-(``trials.policy_handover``: the station's own chain estimates the target from the posed
-hand's keypoints) -> the hand closes as the topology closes, from its own posture. Writes a
-Meshcat recording, a side-by-side PNG (the photo with its keypoints | the posed SVH with
-the object) and ``summary.json``. A photo it cannot hand over to raises ``PhotoRefused``
-with the reason, before anything is simulated or written.
+SVH posed like that hand as that grasp (``pose_receiver``: ``hand.retarget.retarget_to_schunk_as``,
+its 9 joints fitted to the keypoints with each finger scaled to the SVH's, pulled towards
+the topology's waiting posture only as far as the grasp classifier needs to read the posed
+hand as that topology) -> the learned handover to that hand in one Diagram
+(``hand_over_to_posed_hand``, ``trials.policy_handover``: the station's own chain estimates
+the target from the posed hand's keypoints) -> the hand closes as the topology closes, from
+its own posture. Writes a Meshcat recording, a side-by-side PNG (the photo with its
+keypoints | the posed SVH with the object) and ``summary.json``. A photo it cannot hand
+over to raises ``PhotoRefused`` with the reason, before anything is simulated or written.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from pydrake.geometry import Meshcat
 
 from handover_drake.files import write_text_atomic
 from handover_drake.grasp.recognition import GraspRecognizer, recognize_image
-from handover_drake.hand.retarget import retarget_to_schunk
+from handover_drake.hand.retarget import RetargetResult, retarget_to_schunk_as
 from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER
 from handover_drake.hand.schunk_postures import template_postures
 from handover_drake.perception.detector import (
@@ -34,7 +36,7 @@ from handover_drake.perception.lifting import mirror_to_right_hand
 from handover_drake.station.builder import MakeHandoverStation
 from handover_drake.station.framing import HANDOVER_CAMERA, frame_meshcat, rgb_array, with_handover_camera, write_png
 from handover_drake.station.scenario import LoadScenario
-from handover_drake.trials.policy_handover import run_policy_handover
+from handover_drake.trials.policy_handover import PolicyHandoverOutcome, run_policy_handover
 
 
 class PhotoRefused(Exception):
@@ -60,6 +62,46 @@ def side_by_side(left_rgb: np.ndarray, right_rgb: np.ndarray, height: int = 480)
     return np.concatenate([scaled(left_rgb), scaled(right_rgb)], axis=1)
 
 
+def pose_receiver(keypoints_right: np.ndarray, topology: str, classify) -> RetargetResult:
+    """The SVH posed like the right hand ``keypoints_right`` (21, 3) as the grasp ``topology``:
+    the least pull towards its waiting posture with which ``classify`` (``GraspClassifier.classify``
+    or ``GraspRecognizer.classify``: (N, 21, 3) -> (codes, probabilities, uncertain)) reads the posed
+    hand as ``topology`` (``accepted`` False where even the strongest pull does not)."""
+    def reads_as_topology(posed_keypoints: np.ndarray) -> bool:
+        codes, _, uncertain = classify(np.asarray(posed_keypoints)[None])
+        return not bool(np.asarray(uncertain).reshape(-1)[0]) and str(np.asarray(codes).reshape(-1)[0]) == topology
+
+    return retarget_to_schunk_as(keypoints_right, topology, reads_as_topology)
+
+
+def hand_over_to_posed_hand(posture: np.ndarray, topology: str, policy, shield=None, timing=None,
+                            scenario_name: str = "hydroelastic", record: bool = False
+                            ) -> tuple[PolicyHandoverOutcome, Meshcat | None, np.ndarray | None]:
+    """The learned handover of ``topology``'s object to the SVH waiting in ``posture`` (9,),
+    closing from it as the topology closes: (outcome, the Meshcat with the recording and the
+    end frame of the handover camera, both None unless ``record``)."""
+    scenario = LoadScenario(scenario_name=scenario_name).replace(
+        topology=topology, schunk_posture=[float(q) for q in posture])
+    meshcat = None
+    if record:
+        scenario = with_handover_camera(scenario)
+        meshcat = Meshcat()
+    station = MakeHandoverStation(scenario, meshcat)
+    end_frame: list[np.ndarray] = []
+    observer = None
+    if record:
+        frame_meshcat(meshcat, scenario)
+        camera = station.GetOutputPort(f"{HANDOVER_CAMERA}.rgb_image")
+
+        def observer(station_context, final: bool) -> None:
+            if final:
+                end_frame.append(rgb_array(camera.Eval(station_context)))
+
+    outcome = run_policy_handover(station, policy, closed_posture_from(posture, topology), shield, timing,
+                                  meshcat=meshcat, observer=observer)
+    return outcome, meshcat, end_frame[0] if end_frame else None
+
+
 def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBackend, recognizer: GraspRecognizer,
                        out_dir: Path, shield=None, timing=None, scenario_name: str = "hydroelastic") -> dict:
     """The handover to the hand in ``photo`` (module docstring); returns the summary (also in
@@ -76,30 +118,22 @@ def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBacken
     notes = [f"a {result['handedness']} hand, mirrored into a right hand for the receiver"] \
         if result["handedness"] == "left" else []
     keypoints = mirror_to_right_hand(np.asarray(result["keypoints_camera"]), result["handedness"])
-    posed = retarget_to_schunk(keypoints)
     topology = result["topology"]
-    scenario = with_handover_camera(LoadScenario(scenario_name=scenario_name).replace(
-        topology=topology, schunk_posture=[float(q) for q in posed.q]))
-    meshcat = Meshcat()
-    station = MakeHandoverStation(scenario, meshcat)
-    frame_meshcat(meshcat, scenario)
-    camera = station.GetOutputPort(f"{HANDOVER_CAMERA}.rgb_image")
-    end_frame: list[np.ndarray] = []
-
-    def keep_the_end(station_context, final: bool) -> None:
-        if final:
-            end_frame.append(rgb_array(camera.Eval(station_context)))
-
-    outcome = run_policy_handover(station, policy, closed_posture_from(posed.q, topology), shield, timing,
-                                  meshcat=meshcat, observer=keep_the_end)
+    posed = pose_receiver(keypoints, topology, recognizer.classify)
+    if not posed.accepted:
+        notes.append(f"the posed receiver does not read as {topology} to the grasp classifier even at its "
+                     f"waiting posture's strongest pull")
+    outcome, meshcat, end_frame = hand_over_to_posed_hand(posed.q, topology, policy, shield, timing, scenario_name,
+                                                          record=True)
     out_dir = Path(out_dir)
     meshcat.PublishRecording()
     write_text_atomic(out_dir / "handover.html", meshcat.StaticHtml())
-    write_png(side_by_side(annotated, end_frame[0]), out_dir / "photo_and_receiver.png")
+    write_png(side_by_side(annotated, end_frame), out_dir / "photo_and_receiver.png")
     summary = {"photo": str(photo), "photo_topology": topology, "probabilities": result["probabilities"],
                "handedness": result["handedness"], "schunk_posture": [float(q) for q in posed.q],
                "fingertip_residual_mm": [1000 * float(r) for r in posed.fingertip_residual_m],
-               "retarget_scale": float(posed.scale), **outcome.as_dict(), "notes": notes,
+               "retarget_scale": float(posed.scale), "retarget_prior_weight": float(posed.prior_weight),
+               **outcome.as_dict(), "notes": notes,
                "recording": "handover.html", "picture": "photo_and_receiver.png",
                "wall_time_s": time.perf_counter() - started}
     write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))
