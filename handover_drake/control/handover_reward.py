@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from handover_drake.control.handover_observation import pose_from_free_body_state
@@ -64,26 +64,23 @@ def handover_reward(distance: float, rotation_error, contact_count: int,
 
 
 class HumanHandContacts(LeafSystem):
-    """Inputs ``contact_results`` (the station's ContactResults) and ``query_object``
-    (for the geometry inspector); output ``contact_count`` (1): the contact points
-    between bodies of ``human_models`` and bodies of ``other_models`` (a point pair
-    counts once, a hydroelastic surface as many points as it has faces: see
-    ``handover_drake.station.contacts.count_contacts_between``)."""
+    """Input ``query_object`` (the station's SceneGraph query); output ``contact_count``
+    (1): the contact points between bodies of ``human_models`` and bodies of
+    ``other_models`` (a point pair counts once, a hydroelastic surface as many points as it
+    has faces: ``handover_drake.station.contacts.count_contacts_between``)."""
 
     def __init__(self, plant: MultibodyPlant, human_models, other_models):
         super().__init__()
         self._plant = plant
         self._human = set(human_models)
         self._other = set(other_models)
-        self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
         self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
         self.DeclareVectorOutputPort("contact_count", BasicVector(1), self._calc,
                                      prerequisites_of_calc={self.all_input_ports_ticket()})
 
     def _calc(self, context, output) -> None:
         output.SetAtIndex(0, float(count_contacts_between(
-            self._plant, self.GetInputPort("query_object").Eval(context).inspector(),
-            self.GetInputPort("contact_results").Eval(context), self._human, self._other)))
+            self._plant, self.GetInputPort("query_object").Eval(context), self._human, self._other)))
 
 
 class HandoverReward(LeafSystem):

@@ -48,7 +48,6 @@ def add_handover_loop(builder: DiagramBuilder, station: HandoverStation, X_WT_po
         builder.Connect(object_state, system.GetInputPort("object_state"))
         builder.Connect(X_WT_port, system.GetInputPort("X_WT"))
     builder.Connect(twist.GetOutputPort("X_WO_desired"), station.GetInputPort("sawyer.X_WO_desired"))
-    builder.Connect(station.GetOutputPort("contact_results"), contacts.GetInputPort("contact_results"))
     builder.Connect(station.GetOutputPort("query_object"), contacts.GetInputPort("query_object"))
     builder.Connect(contacts.GetOutputPort("contact_count"), reward.GetInputPort("contact_count"))
     return twist, observation, contacts, reward

@@ -405,11 +405,9 @@ class HandoverStation(Diagram):
 
     def receiver_contacts(self, station_context) -> int:
         """Contact points between the receiver's hand and the robot or the object now
-        (``contacts.count_contacts_between`` on the plant's contact results)."""
-        plant, handles = self.plant(), self.handles
-        plant_context = self.GetSubsystemContext(plant, station_context)
-        return count_contacts_between(plant, plant.EvalSceneGraphInspector(plant_context),
-                                      plant.get_contact_results_output_port().Eval(plant_context),
+        (``contacts.count_contacts_between``)."""
+        handles = self.handles
+        return count_contacts_between(self.plant(), self.GetOutputPort("query_object").Eval(station_context),
                                       [handles.schunk], [handles.sawyer, handles.ar10, handles.object])
 
     def recognized_topology(self, station_context) -> str | None:

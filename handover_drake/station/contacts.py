@@ -5,40 +5,41 @@ from __future__ import annotations
 from pydrake.geometry import (
     CollisionFilterDeclaration,
     GeometrySet,
+    QueryObject,
     Role,
     SceneGraph,
-    SceneGraphInspector,
 )
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.multibody.plant import ContactModel, MultibodyPlant
 
 
-def count_contacts_between(plant: MultibodyPlant, inspector: SceneGraphInspector,
-                           contact_results: ContactResults, models_a, models_b) -> int:
-    """Number of contact points between bodies of ``models_a`` and bodies of ``models_b``.
+def count_contacts_between(plant: MultibodyPlant, query_object: QueryObject, models_a, models_b) -> int:
+    """Number of contact points between bodies of ``models_a`` and bodies of ``models_b``,
+    from the geometry of ``query_object`` (the plant's SceneGraph query) at its state.
 
     A point-contact pair counts once; a hydroelastic contact surface counts as many
-    points as its mesh has faces (its contact "points" in the sense of paper eq. 2).
-    ``inspector`` (e.g. ``query_object.inspector()``) maps hydroelastic geometries to bodies.
+    points as its mesh has faces (its contact "points" in the sense of paper eq. 2). The
+    pairs and surfaces are those of the plant's contact model and surface representation,
+    the ones its ContactResults list at the same state, but found without the contact
+    solve that ContactResults need.
     """
     a, b = set(models_a), set(models_b)
+    inspector = query_object.inspector()
 
-    def across(body_1, body_2) -> bool:
-        m1, m2 = body_1.model_instance(), body_2.model_instance()
+    def across(id_1, id_2) -> bool:
+        m1, m2 = (plant.GetBodyFromFrameId(inspector.GetFrameId(g)).model_instance() for g in (id_1, id_2))
         return (m1 in a and m2 in b) or (m1 in b and m2 in a)
 
-    count = 0
-    for i in range(contact_results.num_point_pair_contacts()):
-        info = contact_results.point_pair_contact_info(i)
-        if across(plant.get_body(info.bodyA_index()), plant.get_body(info.bodyB_index())):
-            count += 1
-    for i in range(contact_results.num_hydroelastic_contacts()):
-        surface = contact_results.hydroelastic_contact_info(i).contact_surface()
-        body_1 = plant.GetBodyFromFrameId(inspector.GetFrameId(surface.id_M()))
-        body_2 = plant.GetBodyFromFrameId(inspector.GetFrameId(surface.id_N()))
-        if across(body_1, body_2):
-            count += surface.num_faces()
-    return count
+    model = plant.get_contact_model()
+    surfaces, pairs = [], []
+    if model == ContactModel.kPoint:
+        pairs = query_object.ComputePointPairPenetration()
+    elif model == ContactModel.kHydroelastic:
+        surfaces = query_object.ComputeContactSurfaces(plant.get_contact_surface_representation())
+    else:
+        surfaces, pairs = query_object.ComputeContactSurfacesWithFallback(plant.get_contact_surface_representation())
+    return (sum(1 for pair in pairs if across(pair.id_A, pair.id_B))
+            + sum(surface.num_faces() for surface in surfaces if across(surface.id_M(), surface.id_N())))
 
 
 def pair_between(pair, geometries_a: set, geometries_b: set) -> bool:

@@ -12,7 +12,7 @@ The closing and the hold are simulated with a plant time step of at most
 for the approach, where nothing touches the receiver's hand in a successful trial) hands
 its state over to a twin station of that time step for ``close_and_hold`` and takes the
 state back after it. A station at ``HOLD_TIME_STEP`` or finer simulates everything itself.
-The twin is not drawn in Meshcat.
+The twin draws into the same Meshcat as the station, so a recording shows the whole trial.
 """
 
 from __future__ import annotations
@@ -100,11 +100,13 @@ class DynamicHandover:
     """One station simulated with contact dynamics; the same interface as
     KinematicHandover (``reset``, ``step``, ``X_WO``, ``X_WT``, ``contact_count``,
     ``object_clearance``)
-    plus ``close_and_hold`` and ``simulator``."""
+    plus ``close_and_hold`` and ``simulator``. ``meshcat``: the Meshcat that ``station``
+    draws into, for the twin of the closing and the hold (module docstring)."""
 
     def __init__(self, station: HandoverStation, scales: TwistScales, weights: RewardWeights = RewardWeights(),
-                 shield: ClearanceShield | None = None):
+                 shield: ClearanceShield | None = None, meshcat=None):
         self.station = station
+        self._meshcat = meshcat
         self._loop = _Loop(station, scales, weights, shield)
         self._hold_loop_args = (scales, weights, shield)
         self._hold_loop = None
@@ -177,6 +179,6 @@ class DynamicHandover:
             scenario = self.station.scenario
             plant_config = copy.copy(scenario.plant_config)
             plant_config.time_step = HOLD_TIME_STEP
-            station = MakeHandoverStation(scenario.replace(plant_config=plant_config))
+            station = MakeHandoverStation(scenario.replace(plant_config=plant_config), self._meshcat)
             self._hold_loop = _Loop(station, *self._hold_loop_args)
         return self._hold_loop

@@ -114,7 +114,8 @@ class HandoverEnv(gym.Env):
                 plant_config.use_sampled_output_ports = False
                 scenario = scenario.replace(plant_config=plant_config)
                 self._backends[topology] = DynamicHandover(MakeHandoverStation(scenario, self._meshcat),
-                                                           self.scales, self.reward_weights, self.shield)
+                                                           self.scales, self.reward_weights, self.shield,
+                                                           self._meshcat)
         return self._backends[topology]
 
     def reset(self, *, seed=None, options=None):
