@@ -11,6 +11,8 @@ gives the median and the range: on a shared virtual machine one measurement can 
 half. ``--shield MM`` adds the kinematic fidelity behind the clearance shield (1 process).
 ``--dynamic-scenarios`` adds the dynamic fidelity in these named station scenarios (1 and 2
 processes each; e.g. ``hydroelastic fast_hydroelastic``), beside the default scenario's.
+With 1 process the table also gives steps per CPU second of that process, which a busy
+machine disturbs far less than the wall-clock rate.
 Prints a table; the last line is a one-line summary (the medians).
 """
 
@@ -42,7 +44,8 @@ def _make(fidelity: str, env_kwargs: dict):
     return factory
 
 
-def steps_per_second(fidelity: str, env_kwargs: dict, processes: int, steps: int) -> float:
+def steps_per_second(fidelity: str, env_kwargs: dict, processes: int, steps: int) -> tuple[float, float | None]:
+    """(steps per wall second, steps per CPU second of this process: 1 process only, None with 2)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     factories = [_make(fidelity, env_kwargs) for _ in range(processes)]
@@ -51,10 +54,12 @@ def steps_per_second(fidelity: str, env_kwargs: dict, processes: int, steps: int
         env.seed(0)
         env.reset()
         rng = np.random.default_rng(0)
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.process_time()
         for _ in range(steps // processes):
             env.step(rng.uniform(-1, 1, (processes, 6)).astype(np.float32))
-        return (steps // processes) * processes / (time.perf_counter() - started)
+        done = (steps // processes) * processes
+        cpu_rate = done / (time.process_time() - cpu_started) if processes == 1 else None
+        return done / (time.perf_counter() - started), cpu_rate
     finally:
         env.close()
 
@@ -80,18 +85,24 @@ def main() -> None:
     if args.shield is not None:
         configurations.append(("kinematic+shield", "kinematic", 1, args.steps, (("shield_margin", args.shield / 1000),)))
     rates = {configuration: [] for configuration in configurations}
+    cpu_rates = {configuration: [] for configuration in configurations}
     for _ in range(args.repeats):
         for configuration in configurations:
             _, fidelity, processes, steps, env_kwargs = configuration
-            rates[configuration].append(steps_per_second(fidelity, dict(env_kwargs), processes, steps))
+            rate, cpu_rate = steps_per_second(fidelity, dict(env_kwargs), processes, steps)
+            rates[configuration].append(rate)
+            if cpu_rate is not None:
+                cpu_rates[configuration].append(cpu_rate)
     width = max(16, *(len(name) for name, *_ in configurations))
-    print(f"{'fidelity':<{width}} {'processes':>9} {'steps/s':>9} {'range':>11} {'per process':>12}")
+    print(f"{'fidelity':<{width}} {'processes':>9} {'steps/s':>9} {'range':>11} {'per process':>12} {'steps/CPU-s':>12}")
     medians = []
-    for (name, _, processes, _, _), measured in rates.items():
+    for configuration, measured in rates.items():
+        name, _, processes, _, _ = configuration
         median = float(np.median(measured))
         medians.append((name, processes, median))
         spread = f"{min(measured):.0f}-{max(measured):.0f}"
-        print(f"{name:<{width}} {processes:>9} {median:>9.0f} {spread:>11} {median / processes:>12.0f}")
+        cpu = f"{np.median(cpu_rates[configuration]):.0f}" if cpu_rates[configuration] else "-"
+        print(f"{name:<{width}} {processes:>9} {median:>9.0f} {spread:>11} {median / processes:>12.0f} {cpu:>12}")
     print(f"summary ({args.repeats} run(s), medians): "
           + ", ".join(f"{f} x{p}: {r:.0f} steps/s" for f, p, r in medians))
 

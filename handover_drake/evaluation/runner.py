@@ -38,15 +38,14 @@ from handover_drake.evaluation.protocol import (
 from handover_drake.files import write_text_atomic
 from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.rl.config import SHIPPED, read_run_config, resolve_run_dir
-from handover_drake.rl.env_config import HandoverEnvConfig
+from handover_drake.rl.env_config import DYNAMIC_SCENARIO, HandoverEnvConfig
 from handover_drake.rl.run_folder import MODEL_FILES, load_trained_policy
 from handover_drake.trials.seeds import TEST_SEED_START, seed_range, trial_seed
 from handover_drake.tuning import CLOSING_GATE
 
 JOB_TRIALS = 25  # trials per job: what a worker runs at once, and what a resumed evaluation may redo
 PARTIAL_FILE = "results.partial.json"  # the finished jobs of an evaluation under way
-# As the demo: the closing hand holds its objects more reliably with hydroelastic contact.
-DEFAULT_SCENARIO = "hydroelastic"
+DEFAULT_SCENARIO = DYNAMIC_SCENARIO
 SHIPPED_EVALUATION = Path("out") / "evaluation_shipped"  # the default output folder of `evaluate shipped`
 SETTING_DEFAULTS = {"baseline": True}  # what results files written before a setting existed had
 FIDELITIES = ("dynamic", "kinematic")

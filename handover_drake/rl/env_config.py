@@ -23,6 +23,11 @@ from handover_drake.rl.envs.kinematic import DEFAULT_RESPONSE
 from handover_drake.station.receiver_target import TARGET_SOURCES
 
 FIDELITIES = ("kinematic", "dynamic")
+# The dynamic fidelity's station scenario where the config names none: hydroelastic contact
+# (the closing hand holds its objects more reliably with it) at the 10 ms SAP step of the
+# approach, the closing and the hold at 2 ms (rl.envs.dynamic.HOLD_TIME_STEP);
+# benchmarks/dynamic_fidelity.py compares it with the 2 ms `hydroelastic` on the same trials.
+DYNAMIC_SCENARIO = "fast_hydroelastic"
 
 
 @dataclasses.dataclass
@@ -43,7 +48,8 @@ class HandoverEnvConfig:
     ``translation_scale``, ``rotation_scale``, ``slowdown_radius``: the twist
     (``control.twist_command``). ``shield_margin``: the clearance shield's margin (None:
     off; ``control.clearance_shield``). ``scenario_name`` / ``scenario_text``: the station's
-    named scenario and inline YAML over it.
+    named scenario (None: the station's default in the kinematic fidelity,
+    ``DYNAMIC_SCENARIO`` in the dynamic one) and inline YAML over it.
     """
 
     fidelity: str = "kinematic"

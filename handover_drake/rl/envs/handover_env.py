@@ -58,7 +58,7 @@ from handover_drake.control.handover_reward import (
 )
 from handover_drake.control.twist_command import ACTION_SIZE, TwistScales
 from handover_drake.geometry import relative_pose, vector_length, within_tolerances
-from handover_drake.rl.env_config import HandoverEnvConfig
+from handover_drake.rl.env_config import DYNAMIC_SCENARIO, HandoverEnvConfig
 from handover_drake.rl.envs.dynamic import DynamicHandover
 from handover_drake.rl.envs.episodes import sample_episode
 from handover_drake.rl.envs.kinematic import KinematicHandover
@@ -89,7 +89,10 @@ class HandoverEnv(gym.Env):
         self.scales = TwistScales(config.translation_scale, config.rotation_scale,
                                   slowdown_radius=config.slowdown_radius)
         self.shield = None if config.shield_margin is None else ClearanceShield(margin=float(config.shield_margin))
-        self._scenario = LoadScenario(scenario_name=config.scenario_name, scenario_text=config.scenario_text)
+        scenario_name = config.scenario_name
+        if scenario_name is None and config.fidelity == "dynamic":
+            scenario_name = DYNAMIC_SCENARIO
+        self._scenario = LoadScenario(scenario_name=scenario_name, scenario_text=config.scenario_text)
         self._meshcat = meshcat
         self._backends: dict = {}
         self.backend = None
