@@ -2,16 +2,17 @@
 
     .venv-vision/bin/python benchmarks/photo_retarget.py [--shared ../shared] [--out out/photo_retarget]
         [--keypoints-cache out/real_grasps/keypoints.npz] [--synthetic N] [--handovers N] [--no-shield]
-        [--choose-prior N]
+        [--max-deviation RAD] [--choose-prior N]
 
 Photos: every photo of ``real_grasps/labels.json`` (which includes ``real_hands``), with
 MediaPipe's keypoints through ``real_grasps.py``'s loader and cache (left hands
 mirrored; a hand the classifier's keypoint validation rejects counts as not found).
-Each found hand is retarget twice: as is (``hand.retarget.retarget_to_schunk``, no pull,
+Each found hand is retargeted twice: as is (``hand.retarget.retarget_to_schunk``, no pull,
 "free") and, where the shipped classifier (``GraspClassifier.load_default``) recognises its
 topology (not "uncertain"), as that grasp (``trials.photo_handover.pose_receiver``: the
 least pull towards the topology's waiting posture with which the classifier reads the
-posed SVH as that topology; the receiver of ``demo --photo``). Scored over the found hands
+posed SVH as that topology; the receiver of ``demo --photo``; ``--max-deviation`` also
+keeps every joint within RAD of that waiting posture). Scored over the found hands
 and over the recognised ones: the fingertip residual (mm; against the hand with each finger
 scaled to the SVH's, and against the hand scaled as a whole), its median and 90th
 percentile over all fingertips, per finger; the posed SVH's topology (argmax) against the
@@ -112,14 +113,14 @@ def synthetic_hands(per_topology: int, rng: np.random.Generator) -> tuple[np.nda
     return samples.keypoints, labels
 
 
-def pose_row(keypoints: np.ndarray, classifier: GraspClassifier) -> dict:
+def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: float | None = None) -> dict:
     """One hand: its topology, the free and the posed (as its recognised grasp) SVH, and their scores."""
     codes, probabilities, uncertain = classifier.classify(keypoints[None])
     code = None if uncertain[0] else str(codes[0])
     start = time.perf_counter()
     free = retarget_to_schunk(keypoints)
     free_seconds = time.perf_counter() - start
-    posed = pose_receiver(keypoints, code, classifier.classify) if code is not None else free
+    posed = pose_receiver(keypoints, code, classifier.classify, max_deviation) if code is not None else free
     seconds = time.perf_counter() - start
     _, p, unc = classifier.classify(np.array([free.keypoints, posed.keypoints]))
     photo_topology = TOPOLOGIES[int(probabilities[0].argmax())]
@@ -165,10 +166,11 @@ def pose_metrics(rows: list[dict]) -> dict:
                                       if not r["free_same_topology"]).most_common())}}
 
 
-def synthetic_check(per_topology: int, classifier: GraspClassifier, rng: np.random.Generator) -> dict:
+def synthetic_check(per_topology: int, classifier: GraspClassifier, rng: np.random.Generator,
+                    max_deviation: float | None = None) -> dict:
     """Synthetic human hands scored as the photos, and the classifier on the hand against the label."""
     keypoints, labels = synthetic_hands(per_topology, rng)
-    rows = [pose_row(k, classifier) for k in keypoints]
+    rows = [pose_row(k, classifier, max_deviation) for k in keypoints]
     hand = np.array([TOPOLOGIES.index(r["photo_topology"]) for r in rows])
     posed = np.array([TOPOLOGIES.index(r["posed_topology"]) for r in rows])
     return {**pose_metrics(rows), "hand_matches_label": float(np.mean(hand == labels)),
@@ -200,7 +202,7 @@ def choose_prior(per_topology: int, classifier: GraspClassifier) -> dict:
             "least_weight_reaching_goal": chosen}
 
 
-def photo_rows(records, hands, classifier: GraspClassifier) -> list[dict]:
+def photo_rows(records, hands, classifier: GraspClassifier, max_deviation: float | None = None) -> list[dict]:
     """One row per photo: found or not, and ``pose_row``'s scores."""
     rows = []
     for record in records:
@@ -214,7 +216,7 @@ def photo_rows(records, hands, classifier: GraspClassifier) -> list[dict]:
         except ValueError as exc:
             row["rejected"] = str(exc)
             continue
-        row.update(found=True, handedness=hand.handedness, **pose_row(keypoints, classifier))
+        row.update(found=True, handedness=hand.handedness, **pose_row(keypoints, classifier, max_deviation))
     return rows
 
 
@@ -279,6 +281,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--handovers", type=int, default=-1,
                         help="learned handovers to the posed SVH of the first N recognised photos (default -1: all; "
                              "0: none)")
+    parser.add_argument("--max-deviation", type=float, default=None, metavar="RAD",
+                        help="keep the posed SVH's joints within RAD of the recognised topology's waiting posture "
+                             "(default: no bound)")
     parser.add_argument("--no-shield", action="store_true", help="the handovers without the clearance shield")
     parser.add_argument("--choose-prior", type=int, default=0, metavar="N",
                         help="also the sweep that chose the fixed prior weight, N synthetic hands per topology")
@@ -292,13 +297,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     started = time.perf_counter()
     classifier = GraspClassifier.load_default()
-    results: dict = {"shared": str(args.shared)}
+    results: dict = {"shared": str(args.shared), "max_deviation": args.max_deviation}
     if args.choose_prior:
         results["choose_prior"] = choose_prior(args.choose_prior, classifier)
     if args.synthetic:
         rng = np.random.default_rng(SYNTHETIC_SEED)
         results["self"] = s = self_check(3 * args.synthetic, rng)
-        results["synthetic"] = h = synthetic_check(args.synthetic, classifier, rng)
+        results["synthetic"] = h = synthetic_check(args.synthetic, classifier, rng, args.max_deviation)
         print_table("no photo needed", ["check", "result"], [
             [f"SVH's own keypoints x{SELF_SCALE}, rotated ({s['postures']} postures): max keypoint error",
              f"median {_mm(s['max_keypoint_error_m']['median'])} mm, max {_mm(s['max_keypoint_error_m']['max'])} mm"],
@@ -307,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
             [f"synthetic hands (seed {SYNTHETIC_SEED}): classifier right on the hand / on the posed SVH",
              f"{_pct(h['hand_matches_label'])} / {_pct(h['posed_matches_label'])}"]])
         print_poses(f"synthetic hands (seed {SYNTHETIC_SEED})", h)
-    rows = photo_rows(records, hands, classifier)
+    rows = photo_rows(records, hands, classifier, args.max_deviation)
     metrics = {"photos": len(rows), **pose_metrics(rows)}
     print_table("photos (found hands; residuals in mm against the per-finger scaled hand; '?' = uncertain)",
                 ["image", "label", "photo", "free SVH", "posed SVH", "pull", "scale", *TIP_NAMES, "ms"],

@@ -139,12 +139,26 @@ def test_bad_input_is_a_value_error(kinematics, bad, message):
         retarget_to_schunk(bad)
 
 
+def test_a_bounded_posture_stays_near_the_waiting_posture():
+    hand = _human_hand()
+    bounded = retarget_to_schunk(hand, "wt", prior_weight=0.0, max_deviation=0.05)
+    assert np.all(np.abs(bounded.q - WAITING_POSTURES["wt"]) <= 0.05 + 1e-6)
+    free = retarget_to_schunk(hand)
+    assert np.median(bounded.fingertip_residual_m) > np.median(free.fingertip_residual_m)
+    loose = retarget_to_schunk_as(hand, "wt", lambda keypoints: True, max_deviation=10.0)
+    np.testing.assert_allclose(loose.q, free.q, atol=1e-4)
+
+
 def test_an_unknown_topology_or_a_negative_weight_is_a_value_error(kinematics):
     keypoints = kinematics.keypoints(np.zeros(9))
     with pytest.raises(ValueError, match="topology"):
         retarget_to_schunk(keypoints, "xx")
     with pytest.raises(ValueError, match="prior_weight"):
         retarget_to_schunk(keypoints, "wc", prior_weight=-1.0)
+    with pytest.raises(ValueError, match="max_deviation"):
+        retarget_to_schunk(keypoints, None, max_deviation=0.1)
+    with pytest.raises(ValueError, match="max_deviation"):
+        retarget_to_schunk_as(keypoints, "wc", lambda k: True, max_deviation=-0.1)
     with pytest.raises(ValueError, match="empty"):
         retarget_to_schunk_as(keypoints, "wc", lambda k: False, prior_weights=())
 

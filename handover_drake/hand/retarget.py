@@ -5,7 +5,10 @@
 1. **Align.** The hand is scaled by its finger length (the mean over index..little of the
    bone lengths MCP -> PIP -> DIP -> tip) and rotated and translated onto the SVH in
    ``base_link`` by a least-squares rigid fit of the palm points (wrist and the four finger
-   MCPs, which do not move on the SVH).
+   MCPs, which do not move on the SVH); then (``ALIGNMENT_ROUNDS``) the rotation is fitted
+   again, to the 20 bone directions of the SVH posed (steps 2-3, no pull) like the hand, so
+   that an error in the five palm points does not turn every finger (synthetic hands with
+   8 mm keypoint noise: fingertip residual median 17 -> 13 mm).
 2. **Scale each finger to the SVH's (the target).** Each finger and the thumb is rebuilt
    from the SVH's own base keypoint (finger MCP, thumb CMC; fixed on the SVH): every bone
    keeps the aligned hand's direction and gets the length of the SVH's bone (constant on
@@ -56,6 +59,7 @@ from pydrake.multibody.inverse_kinematics import (
 from pydrake.solvers import Solve
 
 from handover_drake.hand.keypoints import (
+    BONES,
     FINGER_CHAINS,
     FINGER_NAMES,
     FINGERTIPS,
@@ -87,8 +91,10 @@ THUMB_DIRECTION_WEIGHT: float = 10.0
 # least weight of the sweep (0, 1, 3, 10, 30, 100, 300, 1000, 1e4) at which the posed SVH reads
 # as the synthetic hand's grasp in >= 90 % (synthetic hands, TUNING_SEED; module docstring).
 TEMPLATE_PRIOR_WEIGHT: float = 300.0
+# Rounds of re-fitting the hand's rotation onto the SVH to the bones of the SVH posed like it.
+ALIGNMENT_ROUNDS: int = 1
 # The pulls ``retarget_to_schunk_as`` tries in turn.
-PRIOR_LADDER: tuple[float, ...] = (0.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 1.0e4)
+PRIOR_LADDER: tuple[float, ...] = (0.0, *(2.0**k for k in range(15)))  # 0, 1, 2, 4, ..., 16384
 
 PALM_POINTS: tuple[int, ...] = (WRIST, *(KEYPOINT_INDEX[f"{f}_mcp"] for f in ("index", "middle", "ring", "little")))
 _LONG_FINGERS: tuple[tuple[int, ...], ...] = tuple(FINGER_CHAINS[f] for f in FINGER_NAMES if f != "thumb")
@@ -136,35 +142,51 @@ class RetargetResult:
     accepted: bool | None = None
 
 
-def retarget_to_schunk(keypoints_right, topology: str | None = None,
-                       prior_weight: float = TEMPLATE_PRIOR_WEIGHT) -> RetargetResult:
+def retarget_to_schunk(keypoints_right, topology: str | None = None, prior_weight: float = TEMPLATE_PRIOR_WEIGHT,
+                       max_deviation: float | None = None) -> RetargetResult:
     """The SVH posture whose keypoints best match ``keypoints_right`` (21, 3), metres, any frame.
 
     ``keypoints_right`` is a right hand in the ``KEYPOINT_NAMES`` order (mirror a left
     hand first). ``topology``: the code of the grasp the hand is recognised as, or None;
     with a code the posture is pulled towards that topology's waiting posture with
-    ``prior_weight`` (per rad^2; 0 switches the pull off). ValueError for any other shape,
-    NaN or inf, a degenerate hand (zero finger length, or palm points nearly on one line),
-    an unknown topology or a negative weight.
+    ``prior_weight`` (per rad^2; 0 switches the pull off), and with ``max_deviation`` (rad)
+    every actuated joint is kept within that of the waiting posture (a box constraint).
+    ValueError for any other shape, NaN or inf, a degenerate hand (zero finger length, or
+    palm points nearly on one line), an unknown topology, a negative weight or deviation, or
+    a deviation without a topology.
     """
     if topology is not None:
         topology = get_topology(topology).code
     if not prior_weight >= 0.0:
         raise ValueError(f"prior_weight must be >= 0, got {prior_weight}")
-    return _retargeter().retarget(_validated(keypoints_right), topology, float(prior_weight))
+    _check_deviation(topology, max_deviation)
+    return _retargeter().retarget(_validated(keypoints_right), topology, float(prior_weight), max_deviation)
+
+
+def _check_deviation(topology: str | None, max_deviation: float | None) -> None:
+    if max_deviation is not None and (topology is None or not max_deviation >= 0.0):
+        raise ValueError(f"max_deviation must be >= 0 and comes with a topology, got {max_deviation} for {topology}")
 
 
 def retarget_to_schunk_as(keypoints_right, topology: str, accept: Callable[[np.ndarray], bool],
-                          prior_weights: Sequence[float] = PRIOR_LADDER) -> RetargetResult:
+                          prior_weights: Sequence[float] = PRIOR_LADDER,
+                          max_deviation: float | None = None) -> RetargetResult:
     """The SVH posed like ``keypoints_right`` with the least pull towards ``topology``'s waiting
     posture that makes ``accept(posed keypoints (21, 3))`` true: ``retarget_to_schunk`` with each
     of ``prior_weights`` in turn (increasing), the first accepted result (``accepted`` True), or the
     last weight's if none is (``accepted`` False). E.g. ``accept`` is "the grasp classifier reads
     the posed SVH as ``topology``", so that the receiver presents the grasp the hand was
-    recognised as, as close to the hand as that allows."""
+    recognised as, as close to the hand as that allows. ``max_deviation``: as for
+    ``retarget_to_schunk``."""
+    keypoints = _validated(keypoints_right)
+    topology = get_topology(topology).code
+    _check_deviation(topology, max_deviation)
+    aligned = _retargeter().align(keypoints)
     result = None
     for weight in prior_weights:
-        result = retarget_to_schunk(keypoints_right, topology, weight)
+        if not weight >= 0.0:
+            raise ValueError(f"prior weights must be >= 0, got {weight}")
+        result = _retargeter().retarget(keypoints, topology, float(weight), max_deviation, aligned)
         if accept(result.keypoints):
             return replace(result, accepted=True)
     if result is None:
@@ -199,6 +221,18 @@ def _rigid_fit(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.n
     d = np.sign(np.linalg.det(u @ vt))
     R = u @ np.diag([1.0, 1.0, d]) @ vt
     return R, mu_t - R @ mu_s
+
+
+def _unit_bones(keypoints: np.ndarray) -> np.ndarray:
+    """Unit vectors (20, 3) of the hand's bones (``BONES``: wrist to each finger's base, then along it)."""
+    vectors = np.array([keypoints[child] - keypoints[parent] for parent, child in BONES])
+    return vectors / np.maximum(np.linalg.norm(vectors, axis=1, keepdims=True), 1e-12)
+
+
+def _rotation_fit(source: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The proper rotation R minimising sum |R source_i - target_i|^2 (Kabsch, no translation)."""
+    u, _, vt = np.linalg.svd(target.T @ source)
+    return u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
 
 
 def scale_fingers_to(aligned: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -238,25 +272,41 @@ class _Retargeter:
         set_schunk_posture(self.plant, context, self.kinematics.model_instance, q_actuated)
         return self.plant.GetPositions(context)
 
-    def retarget(self, keypoints: np.ndarray, topology: str | None, prior_weight: float) -> RetargetResult:
+    def align(self, keypoints: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """(scale, the uniformly scaled hand on the SVH's palm, the per-finger scaled target), both
+        (21, 3) in ``base_link``: the palm points' rigid fit, then ``ALIGNMENT_ROUNDS`` times the
+        rotation re-fitted to the bones of the SVH posed (without a pull) to the last target."""
         scale = self.length / _finger_length(keypoints)
         scaled = scale * keypoints
         R, t = _rigid_fit(scaled[list(PALM_POINTS)], self.palm)
+        for _ in range(ALIGNMENT_ROUNDS):
+            q_full, _, _ = self._solve(scale_fingers_to(scaled @ R.T + t, self.rest), None, 0.0)
+            posed = self.kinematics.keypoints(np.clip(q_full[self.actuated_index], SCHUNK_LOWER, SCHUNK_UPPER))
+            R = _rotation_fit(_unit_bones(scaled), _unit_bones(posed))
+            t = self.palm.mean(axis=0) - R @ scaled[list(PALM_POINTS)].mean(axis=0)
         uniform = scaled @ R.T + t
-        target = scale_fingers_to(uniform, self.rest)
+        return float(scale), uniform, scale_fingers_to(uniform, self.rest)
+
+    def retarget(self, keypoints: np.ndarray, topology: str | None, prior_weight: float,
+                 max_deviation: float | None = None,
+                 aligned: tuple[float, np.ndarray, np.ndarray] | None = None) -> RetargetResult:
+        scale, uniform, target = aligned or self.align(keypoints)
         prior = None if topology is None or prior_weight == 0.0 else WAITING_POSTURES[topology]
-        q_full, cost, success = self._solve(target, prior, prior_weight)
+        box = None if max_deviation is None else (
+            np.maximum(WAITING_POSTURES[topology] - max_deviation, SCHUNK_LOWER),
+            np.minimum(WAITING_POSTURES[topology] + max_deviation, SCHUNK_UPPER))
+        q_full, cost, success = self._solve(target, prior, prior_weight, box)
         q = np.clip(q_full[self.actuated_index], SCHUNK_LOWER, SCHUNK_UPPER)
         posed = self.kinematics.keypoints(q)
         residual = np.linalg.norm(posed - target, axis=1)
         return RetargetResult(q=q, keypoints=posed, target=target, target_uniform=uniform,
                               residual_per_keypoint_m=residual, fingertip_residual_m=residual[_TIPS],
                               fingertip_residual_uniform_m=np.linalg.norm(posed[_TIPS] - uniform[_TIPS], axis=1),
-                              scale=float(scale), topology=topology if prior is not None else None,
+                              scale=scale, topology=topology if prior is not None else None,
                               prior_weight=prior_weight if prior is not None else 0.0, cost=cost, success=success)
 
-    def _solve(self, target: np.ndarray, prior: np.ndarray | None,
-               prior_weight: float) -> tuple[np.ndarray, float, bool]:
+    def _solve(self, target: np.ndarray, prior: np.ndarray | None, prior_weight: float,
+               box: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, float, bool]:
         """The plant's positions (19,) of the lowest cost over the starts, the cost, the solver's success."""
         ik = InverseKinematics(self.plant, with_joint_limits=True)
         prog = ik.get_mutable_prog()
@@ -267,10 +317,14 @@ class _Retargeter:
             weight = THUMB_DIRECTION_WEIGHT if child in FINGER_CHAINS["thumb"] else FINGER_DIRECTION_WEIGHT
             ik.AddAngleBetweenVectorsCost(self.base, target[child] - target[parent], self.frames[parent],
                                           np.array([1.0, 0.0, 0.0]), weight)
+        actuated = ik.q()[self.actuated_index]
         if prior is not None:
-            actuated = ik.q()[self.actuated_index]
             prog.AddQuadraticErrorCost(prior_weight * np.eye(len(actuated)), prior, actuated)
-        best = min((Solve(ik.prog(), start) for start in self.starts), key=lambda result: result.get_optimal_cost())
+        starts = self.starts
+        if box is not None:
+            prog.AddBoundingBoxConstraint(box[0], box[1], actuated)
+            starts = [self._full_positions(np.clip(q, *box)) for q in WAITING_POSTURES.values()]
+        best = min((Solve(ik.prog(), start) for start in starts), key=lambda result: result.get_optimal_cost())
         return best.GetSolution(ik.q()), float(best.get_optimal_cost()), bool(best.is_success())
 
 

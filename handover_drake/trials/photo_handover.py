@@ -62,16 +62,18 @@ def side_by_side(left_rgb: np.ndarray, right_rgb: np.ndarray, height: int = 480)
     return np.concatenate([scaled(left_rgb), scaled(right_rgb)], axis=1)
 
 
-def pose_receiver(keypoints_right: np.ndarray, topology: str, classify) -> RetargetResult:
+def pose_receiver(keypoints_right: np.ndarray, topology: str, classify,
+                  max_deviation: float | None = None) -> RetargetResult:
     """The SVH posed like the right hand ``keypoints_right`` (21, 3) as the grasp ``topology``:
     the least pull towards its waiting posture with which ``classify`` (``GraspClassifier.classify``
     or ``GraspRecognizer.classify``: (N, 21, 3) -> (codes, probabilities, uncertain)) reads the posed
-    hand as ``topology`` (``accepted`` False where even the strongest pull does not)."""
+    hand as ``topology`` (``accepted`` False where even the strongest pull does not); with
+    ``max_deviation`` (rad) every joint within that of the waiting posture."""
     def reads_as_topology(posed_keypoints: np.ndarray) -> bool:
         codes, _, uncertain = classify(np.asarray(posed_keypoints)[None])
         return not bool(np.asarray(uncertain).reshape(-1)[0]) and str(np.asarray(codes).reshape(-1)[0]) == topology
 
-    return retarget_to_schunk_as(keypoints_right, topology, reads_as_topology)
+    return retarget_to_schunk_as(keypoints_right, topology, reads_as_topology, max_deviation=max_deviation)
 
 
 def hand_over_to_posed_hand(posture: np.ndarray, topology: str, policy, shield=None, timing=None,
