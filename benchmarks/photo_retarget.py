@@ -283,7 +283,8 @@ def main(argv: list[str] | None = None) -> int:
                              "0: none)")
     parser.add_argument("--max-deviation", type=float, default=None, metavar="RAD",
                         help="keep the posed SVH's joints within RAD of the recognised topology's waiting posture "
-                             "(default: no bound)")
+                             "(default: no bound; 0.13 is two standard deviations of the per-joint shift of the "
+                             "env's receiver postures, schunk_postures.GraspHabit)")
     parser.add_argument("--no-shield", action="store_true", help="the handovers without the clearance shield")
     parser.add_argument("--choose-prior", type=int, default=0, metavar="N",
                         help="also the sweep that chose the fixed prior weight, N synthetic hands per topology")

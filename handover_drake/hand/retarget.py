@@ -28,20 +28,25 @@
    where pydrake has it, else another solver ``Solve`` picks).
 4. **As the recognised grasp** (``retarget_to_schunk_as``): the SVH's coupled joints cannot
    copy every human finger pose, and a close copy can read as another grasp to the grasp
-   classifier (on synthetic hands about one in five does: mostly the thumb, which the SVH's
-   two thumb joints follow worst, and the wraps wc/wh/rc/wp, which differ by a few degrees
-   of flexion and spread). No single pull does both: on synthetic hands the posed SVH reads
-   as the hand's grasp in 97 % only from ``prior_weight`` 300, at 17 mm fingertip residual
-   (5 mm without the pull). So the pull is raised along ``PRIOR_LADDER`` (0 first) until a
-   caller's check (e.g. the classifier) accepts the posed hand: each hand gets the least
-   pull that makes it the recognised grasp.
+   classifier (on synthetic hands one in four does; on real photos about half, their thumb
+   less opposed than any waiting template's, their fingers between the waiting and the
+   closed template, as hands closed on their objects are). No single pull does both: on
+   synthetic hands the posed SVH reads as the hand's grasp in >= 90 % only from
+   ``prior_weight`` 300, at 17 mm fingertip residual (5 mm without the pull). So the pull
+   is raised along ``PRIOR_LADDER`` (0 first) until a caller's check (e.g. the classifier)
+   accepts the posed hand: each hand gets the least pull that makes it the recognised grasp.
+   ``max_deviation`` optionally also bounds every joint's distance from the waiting posture
+   (closer to the postures the handover was tuned and trained on, further from the hand).
 
-The position and direction weights and ``TEMPLATE_PRIOR_WEIGHT`` were chosen on synthetic
-human hands (``grasp.training.synthesis``, seed ``TUNING_SEED`` of
-``benchmarks/photo_retarget.py``, not its scoring seed; ``--choose-prior`` prints the sweep)
-and the SVH's own keypoints, never on real photos; ``PRIOR_LADDER`` is a geometric ladder
-from no pull to one that gives the template itself, fitted to nothing. One solve takes
-0.05-0.2 s on a 2-core CPU (six SNOPT starts), the first another 0.3 s to build the plant.
+The position and direction weights, ``ALIGNMENT_ROUNDS`` and ``TEMPLATE_PRIOR_WEIGHT`` were
+chosen on synthetic human hands (``grasp.training.synthesis``, seed ``TUNING_SEED`` of
+``benchmarks/photo_retarget.py``, not its scoring seed, with 2 and 8 mm keypoint noise;
+``--choose-prior`` prints the prior's sweep) and the SVH's own keypoints, never on real
+photos; ``PRIOR_LADDER`` is a geometric ladder from no pull to one that gives the waiting
+posture itself, fitted to nothing. One ``retarget_to_schunk`` takes 0.05-0.2 s on a loaded
+2-core CPU (two IK problems of six SNOPT starts each), the first another 0.3 s to build the
+plant; ``retarget_to_schunk_as`` one more IK problem per rung of the ladder it climbs (up
+to 1 s).
 """
 
 from __future__ import annotations
@@ -91,7 +96,9 @@ THUMB_DIRECTION_WEIGHT: float = 10.0
 # least weight of the sweep (0, 1, 3, 10, 30, 100, 300, 1000, 1e4) at which the posed SVH reads
 # as the synthetic hand's grasp in >= 90 % (synthetic hands, TUNING_SEED; module docstring).
 TEMPLATE_PRIOR_WEIGHT: float = 300.0
-# Rounds of re-fitting the hand's rotation onto the SVH to the bones of the SVH posed like it.
+# Rounds of re-fitting the hand's rotation onto the SVH to the bones of the SVH posed like it:
+# synthetic hands of TUNING_SEED, fingertip residual median 5.3 / 4.8 / 4.9 / 5.1 mm for 0 / 1 / 2 /
+# 4 rounds (2 mm keypoint noise), 17.4 / 13.4 mm for 0 / 1 (8 mm).
 ALIGNMENT_ROUNDS: int = 1
 # The pulls ``retarget_to_schunk_as`` tries in turn.
 PRIOR_LADDER: tuple[float, ...] = (0.0, *(2.0**k for k in range(15)))  # 0, 1, 2, 4, ..., 16384
