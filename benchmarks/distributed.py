@@ -1,7 +1,7 @@
 """The same evaluation on the process pool and on Ray, and on a local 1- and 2-node Ray cluster.
 
     python benchmarks/distributed.py [RUN_DIR] [--trials 4] [--topologies wc wp ...] [--fidelity dynamic]
-                                     [--workers 2] [--repeats 1]
+                                     [--workers 2] [--repeats 1] [--configurations pool ray ...]
 
 The evaluation: ``--trials`` trials per topology of RUN_DIR's best model (default: a
 ``train --test`` run made here first), in ``--fidelity``, from seed base 0 (validation),
@@ -9,10 +9,10 @@ without the baseline or recordings, one job per topology (``evaluation.runner.JO
 trials at most). Wall time of the whole ``evaluate()`` call (worker or Ray start-up
 included): ``--backend pool`` and ``--backend ray`` (a local Ray) with ``--workers`` each,
 then on a ``ray.cluster_utils.Cluster`` of 1 and of 2 nodes with 1 CPU each (the cluster
-started beforehand, as with ``ray start``; connecting to it is timed). The four take
-turns ``--repeats`` times; the table gives the median and range. Scaling efficiency:
-t(1 node) / (2 t(2 nodes)). Every configuration must give the same trials (wall times
-aside). The last line is a one-line summary (the medians).
+started beforehand, as with ``ray start``; connecting to it is timed). The four (or those
+of ``--configurations``) take turns ``--repeats`` times; the table gives the median and
+range. Scaling efficiency: t(1 node) / (2 t(2 nodes)). Every configuration must give the
+same trials (wall times aside). The last line is a one-line summary (the medians).
 """
 
 from __future__ import annotations
@@ -76,6 +76,8 @@ def main() -> None:
     parser.add_argument("--fidelity", default="dynamic", choices=("dynamic", "kinematic"))
     parser.add_argument("--workers", type=int, default=2, help="pool processes and local Ray CPUs (default 2)")
     parser.add_argument("--repeats", type=int, default=1, help="measurements per configuration (median, range)")
+    parser.add_argument("--configurations", nargs="+", default=list(CONFIGURATIONS), choices=CONFIGURATIONS,
+                        help="which of them to time (default all four)")
     args = parser.parse_args()
     if args.repeats < 1:
         parser.error("need --repeats >= 1")
@@ -85,10 +87,10 @@ def main() -> None:
         settings = EvaluationSettings(run_dir=run_dir, trials=args.trials, topologies=tuple(args.topologies), seed=0,
                                       fidelity=args.fidelity, baseline=False, recordings=False, progress=False,
                                       workers=args.workers)
-        times = {name: [] for name in CONFIGURATIONS}
+        times = {name: [] for name in args.configurations}
         trials = {}
         for repeat in range(args.repeats):
-            for name in CONFIGURATIONS:
+            for name in args.configurations:
                 out = tmp / f"{name.replace(' ', '_')}_{repeat}"
                 if name in ("pool", "ray"):
                     elapsed, trials[name] = timed_evaluation(dataclasses.replace(settings, backend=name), out)
@@ -96,9 +98,11 @@ def main() -> None:
                     elapsed, trials[name] = on_cluster(settings, int(name.split()[1]), out)
                 times[name].append(elapsed)
                 print(f"  {name}: {elapsed:.1f} s", flush=True)
-    same = all(records == trials["pool"] for records in trials.values())
+    first = trials[args.configurations[0]]
+    same = all(records == first for records in trials.values())
     medians = {name: float(np.median(measured)) for name, measured in times.items()}
-    efficiency = medians["cluster 1 node"] / (2 * medians["cluster 2 nodes"])
+    efficiency = (medians["cluster 1 node"] / (2 * medians["cluster 2 nodes"])
+                  if {"cluster 1 node", "cluster 2 nodes"} <= set(medians) else None)
     jobs = len(args.topologies)
     print(f"\n{len(args.topologies)} topologies x {args.trials} {args.fidelity} trials ({jobs} jobs), "
           f"{'a train --test run' if args.run_dir is None else run_dir}, {args.repeats} repeat(s)")
@@ -106,10 +110,12 @@ def main() -> None:
     for name, measured in times.items():
         print(f"{name:<16} {medians[name]:>8.1f} {f'{min(measured):.1f}-{max(measured):.1f}':>13}")
     print(json.dumps({"medians_s": medians, "scaling_efficiency": efficiency, "same_trials": same}))
-    print(f"summary (medians): pool {medians['pool']:.1f} s, ray {medians['ray']:.1f} s "
-          f"(ray/pool {medians['ray'] / medians['pool']:.2f}); cluster 1 node {medians['cluster 1 node']:.1f} s, "
-          f"2 nodes {medians['cluster 2 nodes']:.1f} s: scaling efficiency {efficiency:.0%}; "
-          f"same trials: {'yes' if same else 'NO'}")
+    parts = [f"{name} {median:.1f} s" for name, median in medians.items()]
+    if {"pool", "ray"} <= set(medians):
+        parts.append(f"ray/pool {medians['ray'] / medians['pool']:.2f}")
+    if efficiency is not None:
+        parts.append(f"scaling efficiency {efficiency:.0%}")
+    print(f"summary (medians): {', '.join(parts)}; same trials: {'yes' if same else 'NO'}")
 
 
 if __name__ == "__main__":
