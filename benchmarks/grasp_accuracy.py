@@ -16,6 +16,11 @@ persons (seed ``PERSON_SEED``, never in training), ``PER_PERSON`` grasps per top
 each; for k = 0, 1, 3, 5 the model is adapted (``GraspClassifier.adapt``) on k of each
 topology and scored on that person's other grasps (the same held-out grasps for every
 k), and on the other test persons' grasps (does it keep the others' accuracy).
+
+Held out: the test persons (``PERSON_SEED``) and the Schunk test habits (``SCHUNK_TEST_SEED``)
+choose nothing. ``--validation`` prints the same figures on the validation persons
+(``training.train.VALIDATION_PERSON_SEEDS``, 10 persons each) and Schunk habits
+(``VALIDATION_SCHUNK_SEED``), on which training choices are made; its figures are not the test's.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ from handover_drake.grasp.training.schunk_data import (
     schunk_waiting_keypoints,
 )
 from handover_drake.grasp.training.train import (
+    VALIDATION_PERSON_SEEDS,
+    VALIDATION_SCHUNK_SEED,
     TrainConfig,
     leave_individuals_out,
     plot_confusion_matrix,
@@ -59,12 +66,20 @@ def latency_ms(classifier: GraspClassifier, keypoints: np.ndarray, repeats: int)
     return 1e3 * float(np.median(times))
 
 
-def adaptation_curve(classifier: GraspClassifier, persons: int) -> dict:
-    """Accuracy on unseen persons' held-out grasps, own and others', after adapting on k per topology."""
-    data = make_dataset(PER_PERSON * persons, persons, PERSON_SEED)
-    rng = np.random.default_rng(PERSON_SEED)
+def adaptation_curve(classifier: GraspClassifier, persons: int, seeds: tuple[int, ...] = (PERSON_SEED,)) -> dict:
+    """Accuracy on unseen persons' held-out grasps, own and others', after adapting on k per topology
+    (``persons`` persons of each data seed in ``seeds``; the test: ``PERSON_SEED`` alone)."""
     own = {k: [] for k in KS}
     others = {k: [] for k in KS}
+    for seed in seeds:
+        _person_curve(classifier, persons, seed, own, others)
+    return {k: {"own": float(np.mean(own[k])), "own_min": float(np.min(own[k])), "others": float(np.mean(others[k]))}
+            for k in KS}
+
+
+def _person_curve(classifier: GraspClassifier, persons: int, seed: int, own: dict, others: dict) -> None:
+    data = make_dataset(PER_PERSON * persons, persons, seed)
+    rng = np.random.default_rng(seed)
     for person in range(persons):
         mine = np.flatnonzero(data.person_ids == person)
         shots = {c: rng.permutation(mine[data.labels[mine] == c]) for c in range(len(TOPOLOGIES))}
@@ -75,8 +90,6 @@ def adaptation_curve(classifier: GraspClassifier, persons: int) -> dict:
             model = classifier.adapt(data.keypoints[train], data.labels[train]) if k else classifier
             own[k].append(np.mean(model.predict_indices(data.keypoints[test])[0] == data.labels[test]))
             others[k].append(np.mean(model.predict_indices(data.keypoints[rest])[0] == data.labels[rest]))
-    return {k: {"own": float(np.mean(own[k])), "own_min": float(np.min(own[k])), "others": float(np.mean(others[k]))}
-            for k in KS}
 
 
 def per_class(result: dict) -> str:
@@ -113,17 +126,22 @@ def paper_protocol(args) -> tuple[dict, GraspClassifier]:
 
 
 def shipped_figures(name: str, classifier: GraspClassifier, args, human_only: GraspClassifier | None) -> dict:
-    """Unseen persons with adaptation, the Schunk hand and the latency of ``classifier``, printed."""
-    curve = adaptation_curve(classifier, args.persons_test)
-    print(f"{name}: unseen synthetic persons ({args.persons_test}, {PER_PERSON} grasps per topology each), "
+    """Unseen persons with adaptation, the Schunk hand and the latency of ``classifier``, printed
+    (``args.validation``: on the validation persons and Schunk habits instead of the test's)."""
+    seeds = VALIDATION_PERSON_SEEDS if args.validation else (PERSON_SEED,)
+    curve = adaptation_curve(classifier, args.persons_test, seeds)
+    which = "VALIDATION persons" if args.validation else "unseen synthetic persons"
+    print(f"{name}: {which} ({args.persons_test * len(seeds)}, {PER_PERSON} grasps per topology each), "
           f"adapted on k per topology:")
     for k, row in curve.items():
         print(f"  k={k}: own held-out grasps {row['own']:.3f} (worst person {row['own_min']:.3f}); "
               f"other persons {row['others']:.3f}")
-    schunk, schunk_labels = schunk_waiting_keypoints(args.schunk_per_class, SCHUNK_TEST_SEED)
+    schunk, schunk_labels = schunk_waiting_keypoints(
+        args.schunk_per_class, VALIDATION_SCHUNK_SEED if args.validation else SCHUNK_TEST_SEED)
     schunk_scores = scores(schunk_labels, classifier.predict_indices(schunk)[0])
     uncertain = float(np.mean(classifier.classify(schunk)[2]))
-    line = (f"{name}: Schunk hand, {args.schunk_per_class} WAITING variants per topology (unseen habits): "
+    line = (f"{name}: Schunk hand, {args.schunk_per_class} WAITING variants per topology "
+            f"({'validation' if args.validation else 'unseen'} habits): "
             f"{schunk_scores['accuracy']:.3f} ({per_class(schunk_scores)}), uncertain {uncertain:.3f}")
     if human_only is not None:
         line += f"; human-only paper model {scores(schunk_labels, human_only.predict_indices(schunk)[0])['accuracy']:.3f}"
@@ -145,6 +163,8 @@ def main() -> None:
                         help="also draw the leave-individuals-out confusion matrix into this PNG")
     parser.add_argument("--skip-protocol", action="store_true", help="skip the paper-protocol trainings")
     parser.add_argument("--compare", type=Path, default=None, help="also score this model (e.g. an older one)")
+    parser.add_argument("--validation", action="store_true",
+                        help="score the validation persons and Schunk habits (for choosing), not the test's")
     args = parser.parse_args()
     torch.set_num_threads(1)
     protocol, human_only = (None, None) if args.skip_protocol else paper_protocol(args)
@@ -155,7 +175,8 @@ def main() -> None:
     paper = ("" if protocol is None else f"paper protocol: leave-individuals-out {protocol['lio']:.3f}, random-split "
              f"test {protocol['test']:.3f}, raw-63 {protocol['raw']:.3f}, train {protocol['seconds_per_model']:.1f} "
              f"s/model; ")
-    print(f"SUMMARY grasp: {paper}shipped model on unseen persons k=0 {c[0]['own']:.3f} (target 0.97), k=1 "
+    print(f"SUMMARY grasp{' (VALIDATION persons, not the test)' if args.validation else ''}: {paper}shipped model on "
+          f"{'validation' if args.validation else 'unseen'} persons k=0 {c[0]['own']:.3f} (target 0.97), k=1 "
           f"{c[1]['own']:.3f}, k=3 {c[3]['own']:.3f} (target 0.99), k=5 {c[5]['own']:.3f}, others after k=5 "
           f"{c[5]['others']:.3f}; Schunk {shipped['schunk']:.3f} (target 0.99); 1-sample {shipped['one_ms']:.3f} ms "
           f"(target 1 ms)")

@@ -16,9 +16,10 @@ A run folder (``--out``, default ``runs/grasp/<time>``) gets ``model.pt``,
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -59,17 +60,28 @@ class TrainConfig:
     lio_folds: int = 5
     obs_noise_m: float = 0.0
     dropout: float = 0.0
+    lr_schedule: str = "constant"
+
+
+LR_SCHEDULES = ("constant", "cosine")
 
 
 def train_mlp(features: np.ndarray, labels: np.ndarray, config: TrainConfig, *,
               progress: bool = False, description: str = "train") -> GraspMLP:
     """An MLP trained with Adam on CrossEntropy of the logits, minibatches reshuffled each epoch
     (input standardisation fitted to ``features`` first). ``labels``: topology indices (N,) or
-    soft targets (N, 6), e.g. uniform for a hand that holds no grasp."""
+    soft targets (N, 6), e.g. uniform for a hand that holds no grasp. ``config.lr_schedule``:
+    "constant" (the paper's) or "cosine" (the learning rate decays to 0 over the run, per step)."""
+    if config.lr_schedule not in LR_SCHEDULES:
+        raise ValueError(f"unknown lr_schedule {config.lr_schedule!r}; expected one of {LR_SCHEDULES}")
     torch.manual_seed(config.seed)
     generator = torch.Generator().manual_seed(config.seed)
     model = GraspMLP()
     optimiser = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
+    total_steps = config.epochs * -(-len(labels) // config.batch_size)
+    scheduler = (torch.optim.lr_scheduler.LambdaLR(
+        optimiser, lambda step: 0.5 * (1.0 + math.cos(math.pi * min(step, total_steps) / total_steps)))
+        if config.lr_schedule == "cosine" else None)
     loss_fn = nn.CrossEntropyLoss()
     x = torch.from_numpy(np.asarray(features, dtype=np.float32))
     soft = np.ndim(labels) == 2
@@ -83,6 +95,8 @@ def train_mlp(features: np.ndarray, labels: np.ndarray, config: TrainConfig, *,
             optimiser.zero_grad()
             loss_fn(model(x[batch]), y[batch]).backward()
             optimiser.step()
+            if scheduler is not None:
+                scheduler.step()
     return model.eval()
 
 
@@ -212,11 +226,34 @@ def run(config: TrainConfig, *, leave_out: bool = True, progress: bool = False) 
     return classifier, metrics
 
 
-def default_model_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, TrainConfig]:
-    """The shipped model's training set and targets (N, 6): 6,000 human grasps of 400 persons,
-    half exact (mild noise and dropout) and half seen through ``observation.MEDIAPIPE_LIKE``;
-    600 Schunk WAITING variants (training habits, see ``schunk_data``); 600 gestures
-    (``gestures``) with uniform targets."""
+def default_model_data(seed: int = 0, recipe: str = "shipped") -> tuple[np.ndarray, np.ndarray, TrainConfig]:
+    """The synthetic model's training set and targets (N, 6) and its ``TrainConfig``, by ``recipe``
+    (``RECIPES``); both add 600 Schunk WAITING variants (training habits, see ``schunk_data``) and 600
+    gestures (``gestures``) with uniform targets to human grasps, half exact and half seen through
+    ``observation.MEDIAPIPE_LIKE``.
+
+    - "shipped" (the shipped weights): 6,000 human grasps of 400 persons, the exact half with 2 mm
+      noise and 1 % dropout; batch 64, Adam at a constant lr 1e-3, 100 epochs.
+    - "clean": 12,000 human grasps of 2,000 persons (one of each topology per person), the exact half
+      without noise or dropout; batch 256, Adam with a cosine decay from 2e-3 over 50 epochs (about
+      30 s on one core against about 4 min). Better on synthetic persons, but on the real photos its
+      distance test calls 27 % of the grasp hands "unlike any topology" (the shipped model none), so
+      41 % of them come out uncertain against 22 %: not shipped.
+
+    "clean" was chosen on the validation persons only (``VALIDATION_PERSON_SEEDS``, 40 persons; the
+    benchmark's test persons chose nothing), accuracy at k = 0 / 3 (``GraspClassifier.adapt``),
+    training seed 0 unless said: "shipped" 0.961 / 0.985; its exact half without noise or dropout
+    0.968 / 0.989 (seed 1: 0.965 / 0.987), with 4 mm and 2 % 0.939 / 0.977; exact shares 0.25, 0.75,
+    1.0 (noisy exact half) 0.929, 0.955, 0.946 at k = 0; batch 256 with the cosine decay over 100
+    epochs as accurate as the paper's batch 64 at a constant 1e-3; then 50 epochs 0.969 / 0.990,
+    1,000 persons 0.969 / 0.990 (mean of seeds 0-2), and twice the grasps of 2,000 persons 0.971 /
+    0.990 (seeds 0-2: 0.972, 0.970, 0.972 / 0.989, 0.989, 0.990), the recipe kept; four times the
+    grasps (40 epochs) 0.974 / 0.988; 200 epochs, weight decay 0.05, label smoothing 0.1 (0.957 /
+    0.967) or an auxiliary reconstruction head gained nothing at k = 0; the twice-as-large set with
+    2 mm noise and 1 % dropout on its exact half 0.962 / 0.985, with 2 mm noise only 0.968 / 0.987.
+    """
+    if recipe not in RECIPES:
+        raise ValueError(f"unknown recipe {recipe!r}; expected one of {tuple(RECIPES)}")
     from handover_drake.grasp.adaptation import one_hot
     from handover_drake.grasp.training.gestures import synthesize_gestures
     from handover_drake.grasp.training.schunk_data import (
@@ -224,7 +261,7 @@ def default_model_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, TrainConf
         schunk_waiting_keypoints,
     )
 
-    config = TrainConfig(epochs=100, seed=seed, n_per_class=1000, persons=400, obs_noise_m=0.002, dropout=0.01)
+    config = replace(RECIPES[recipe], seed=seed)
     half = config.n_per_class // 2
     exact = make_dataset(half, config.persons // 2, config.seed, obs_noise_m=config.obs_noise_m,
                          dropout=config.dropout)
@@ -237,34 +274,47 @@ def default_model_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, TrainConf
     return keypoints, targets, config
 
 
+RECIPES: dict[str, TrainConfig] = {
+    "shipped": TrainConfig(epochs=100, n_per_class=1000, persons=400, obs_noise_m=0.002, dropout=0.01),
+    "clean": TrainConfig(epochs=50, batch_size=256, learning_rate=2e-3, lr_schedule="cosine", n_per_class=2000,
+                         persons=2000),
+}
 DEFAULT_SCHUNK_PER_CLASS = 100
 DEFAULT_GESTURES = 600
 GESTURE_SEED = 3000
+# Data seeds: training 0 and 1 (default_model_data), Schunk habits 1000 (training) / 2000 (the benchmark's
+# test), gestures 3000, calibration 5000 (calibrate_on_synthetic), adaptation reference 7000 (grasp.person),
+# the benchmark's test persons 9000 (benchmarks/grasp_accuracy.py). Training choices are made on these
+# validation persons and Schunk habits only (grasp_accuracy.py --validation):
+VALIDATION_PERSON_SEEDS = (8000, 8001, 8002, 8003)
+VALIDATION_SCHUNK_SEED = 2500
 
 
-def train_synthetic_model(seed: int = 0, progress: bool = True) -> tuple[GraspClassifier, "Replay"]:
-    """The synthetic model (all of ``default_model_data``, deterministic for a seed), calibrated on
-    synthetic validation data, and the replay set for tuning it further."""
+def train_synthetic_model(seed: int = 0, progress: bool = True,
+                          recipe: str = "shipped") -> tuple[GraspClassifier, "Replay"]:
+    """The synthetic model (all of ``default_model_data``, deterministic for a seed and recipe), calibrated
+    on synthetic validation data, and the replay set for tuning it further."""
     from handover_drake.grasp.training.real_training import (
         Replay,
         calibrate_on_synthetic,
     )
 
     torch.set_num_threads(1)
-    keypoints, targets, config = default_model_data(seed)
+    keypoints, targets, config = default_model_data(seed, recipe)
     model = train_mlp(preprocess(keypoints, config.preprocessing), targets, config,
                       progress=progress, description="synthetic model")
     classifier = GraspClassifier(model, config.preprocessing, {
-        "train_config": asdict(config), "schunk_per_class": DEFAULT_SCHUNK_PER_CLASS, "gestures": DEFAULT_GESTURES})
+        "train_config": asdict(config), "recipe": recipe, "schunk_per_class": DEFAULT_SCHUNK_PER_CLASS,
+        "gestures": DEFAULT_GESTURES})
     replay = Replay.from_keypoints(keypoints, targets, config.preprocessing, seed=seed)
     return calibrate_on_synthetic(classifier, replay), replay
 
 
-def synthetic_replay(seed: int = 0) -> "Replay":
+def synthetic_replay(seed: int = 0, recipe: str = "shipped") -> "Replay":
     """The replay set of ``train_synthetic_model`` (the same draw from ``default_model_data``), without training."""
     from handover_drake.grasp.training.real_training import Replay
 
-    keypoints, targets, config = default_model_data(seed)
+    keypoints, targets, config = default_model_data(seed, recipe)
     return Replay.from_keypoints(keypoints, targets, config.preprocessing, seed=seed)
 
 

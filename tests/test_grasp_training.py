@@ -1,0 +1,57 @@
+"""Training the grasp MLP: the learning-rate schedule, the shipped model's recipe and the held-out seeds."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from handover_drake.grasp.preprocessing import preprocess
+from handover_drake.grasp.training.dataset import make_dataset
+from handover_drake.grasp.training.schunk_data import SCHUNK_TEST_SEED, SCHUNK_TRAIN_SEED
+from handover_drake.grasp.training.train import (
+    GESTURE_SEED,
+    VALIDATION_PERSON_SEEDS,
+    VALIDATION_SCHUNK_SEED,
+    TrainConfig,
+    default_model_data,
+    predict_indices,
+    train_mlp,
+)
+
+BENCHMARK_PERSON_SEED = 9000  # benchmarks/grasp_accuracy.py PERSON_SEED (benchmarks/ is no package)
+
+
+def test_cosine_schedule_trains_deterministically_and_unknown_schedules_are_refused():
+    torch.set_num_threads(1)
+    train, test = make_dataset(30, 6, seed=1), make_dataset(10, 3, seed=2)
+    config = TrainConfig(epochs=20, batch_size=32, learning_rate=2e-3, lr_schedule="cosine")
+    model = train_mlp(preprocess(train.keypoints), train.labels, config)
+    again = train_mlp(preprocess(train.keypoints), train.labels, config)
+    assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), again.state_dict().values()))
+    assert np.mean(predict_indices(model, preprocess(test.keypoints)) == test.labels) > 0.5  # chance: 1/6
+    constant = train_mlp(preprocess(train.keypoints), train.labels, replace(config, lr_schedule="constant"))
+    assert not torch.equal(constant.layers[0].weight, model.layers[0].weight)
+    with pytest.raises(ValueError, match="lr_schedule"):
+        train_mlp(preprocess(train.keypoints), train.labels, replace(config, lr_schedule="step"))
+
+
+def test_recipes():
+    keypoints, targets, config = default_model_data()
+    assert keypoints.shape == (7200, 21, 3) and targets.shape == (7200, 6)  # the shipped weights' recipe
+    assert (config.batch_size, config.learning_rate, config.lr_schedule, config.epochs) == (64, 1e-3, "constant", 100)
+    keypoints, targets, config = default_model_data(seed=1, recipe="clean")
+    assert keypoints.shape == (13200, 21, 3) and targets.shape == (13200, 6) and config.seed == 1
+    assert np.allclose(targets.sum(axis=1), 1.0)
+    assert (config.batch_size, config.learning_rate, config.lr_schedule) == (256, 2e-3, "cosine")
+    exact = make_dataset(config.n_per_class // 2, config.persons // 2, config.seed)
+    assert np.array_equal(keypoints[:len(exact)], exact.keypoints)  # the exact half: no noise, no dropout
+    with pytest.raises(ValueError, match="recipe"):
+        default_model_data(recipe="large")
+
+
+def test_validation_seeds_are_apart_from_training_and_test_seeds():
+    assert BENCHMARK_PERSON_SEED not in VALIDATION_PERSON_SEEDS
+    assert not {0, 1, 5000, 7000, 7001} & set(VALIDATION_PERSON_SEEDS)  # training, calibration, adaptation reference
+    assert VALIDATION_SCHUNK_SEED not in (SCHUNK_TRAIN_SEED, SCHUNK_TEST_SEED)
+    assert GESTURE_SEED not in VALIDATION_PERSON_SEEDS
