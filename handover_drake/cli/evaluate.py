@@ -21,9 +21,10 @@ from handover_drake.rl.run_folder import MODEL_FILES
 from handover_drake.trials.seeds import TEST_SEED_START
 from handover_drake.tuning import CLOSING_GATE
 
-EPILOG = f"""Time: a dynamic trial takes 5-15 s on one CPU core, so the full protocol (100 trials x 6
-topologies, policy and baseline: 1,200 trials) takes 80-120 min with --workers 2 on 2 cores;
---no-baseline halves it; --fidelity kinematic runs in about a minute. A policy trained with
+EPILOG = f"""Time: a dynamic trial takes 3-8 s on one CPU core (most of it the 2 ms closing and hold),
+so the policy's 600 trials of the full protocol (100 trials x 6 topologies) take about 35 min
+with --workers 2 on 2 cores, and the baseline adds its own 600 (--no-baseline leaves them
+out); --fidelity kinematic runs in about a minute. A policy trained with
 `train --test` is untrained: about 0 % success is expected for it.
 --backend ray runs the jobs as Ray tasks (the same results), on a local Ray of --workers CPUs
 or on a running cluster with --address (README, "Many machines"); it needs the extra:
