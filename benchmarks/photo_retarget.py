@@ -26,7 +26,7 @@ skip): the SVH's own keypoints at random postures, scaled by 1.3 and turned by a
 rotation, retargeted back (keypoint error, joint error); and synthetic human hands of a
 seed nothing was chosen on (``SYNTHETIC_SEED``; ``grasp.training.synthesis``, 2 mm
 observation noise), scored as the photos. ``--choose-prior`` N: the sweep that chose
-``hand.retarget.TEMPLATE_PRIOR_WEIGHT`` (synthetic hands of ``TUNING_SEED``, N per
+``tuning.TEMPLATE_PRIOR_WEIGHT`` (synthetic hands of ``TUNING_SEED``, N per
 topology; a fixed pull for every hand: residual and same-topology share per weight).
 Writes ``results.json`` into ``--out``; the last printed line is a one-line summary.
 """
@@ -52,9 +52,10 @@ from handover_drake.grasp.training.synthesis import (
     synthesize_grasps,
 )
 from handover_drake.grasp.validation import validate_keypoints
-from handover_drake.hand.retarget import TEMPLATE_PRIOR_WEIGHT, retarget_to_schunk
+from handover_drake.hand.retarget import retarget_to_schunk
 from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER, SchunkKinematics
 from handover_drake.trials.photo_handover import pose_receiver
+from handover_drake.tuning import TEMPLATE_PRIOR_WEIGHT
 
 SYNTHETIC_SEED = 7  # scoring only: nothing was chosen on it
 TUNING_SEED = 11  # synthetic hands the retarget's weights were chosen on (--choose-prior)
@@ -197,7 +198,7 @@ def choose_prior(per_topology: int, classifier: GraspClassifier) -> dict:
                 [[f"{s['weight']:g}", _mm(s["median_m"]), _mm(s["p90_m"]),
                   *[_mm(v) for v in s["per_finger_median_m"].values()], _pct(s["same_topology"])] for s in sweep])
     print(f"least weight with same topology >= {_pct(SAME_TOPOLOGY_GOAL)}: {chosen} "
-          f"(hand.retarget.TEMPLATE_PRIOR_WEIGHT = {TEMPLATE_PRIOR_WEIGHT:g})")
+          f"(tuning.TEMPLATE_PRIOR_WEIGHT = {TEMPLATE_PRIOR_WEIGHT:g})")
     return {"seed": TUNING_SEED, "hands": len(keypoints), "recognised": len(recognised), "sweep": sweep,
             "least_weight_reaching_goal": chosen}
 

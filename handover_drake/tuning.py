@@ -81,6 +81,28 @@ SEAT_TILTS_DEG: dict[str, float] = {"wh": 30.0}
 TILT_STEP_DEG = 5.0
 SEAT_MARGIN = 0.001
 
+# --- Posing the receiver like a photo's hand (hand.retarget) ---------------------------------
+# Chosen on synthetic human hands (grasp.training.synthesis) and the SVH's own keypoints, never
+# on real photos.
+# Cost weights: per square metre of keypoint position error (fingers, thumb), and per unit of
+# (1 - cos) of a bone's angle (fingers, thumb); chosen on synthetic hands (hand.retarget's
+# docstring): ten times more or less direction weight, or a tenth of the position weight, all gave a
+# larger residual and fewer posed hands of the hand's grasp.
+FINGER_POSITION_WEIGHT: float = 1.0e4
+THUMB_POSITION_WEIGHT: float = 3.0e3
+FINGER_DIRECTION_WEIGHT: float = 10.0
+THUMB_DIRECTION_WEIGHT: float = 10.0
+# Per square radian of an actuated joint's distance from the topology's waiting posture: the
+# least weight of the sweep (0, 1, 3, 10, 30, 100, 300, 1000, 1e4) at which the posed SVH reads
+# as the synthetic hand's grasp in >= 90 % (synthetic hands of benchmarks/photo_retarget.py's
+# TUNING_SEED: `python benchmarks/photo_retarget.py --choose-prior N`).
+TEMPLATE_PRIOR_WEIGHT: float = 300.0
+# Rounds of re-fitting the hand's rotation onto the SVH to the bones of the SVH posed like it:
+# synthetic hands of benchmarks/photo_retarget.py's TUNING_SEED, fingertip residual median
+# 5.3 / 4.8 / 4.9 / 5.1 mm for 0 / 1 / 2 / 4 rounds (2 mm keypoint noise), 17.4 / 13.4 mm for
+# 0 / 1 (8 mm).
+ALIGNMENT_ROUNDS: int = 1
+
 # --- The closing check (evaluation) -----------------------------------------------------------
 # The receiver's hand closes once the object is this near its target (the last stage of the
 # authors' placement, 3 mm): a card 0 / 4 / 8 mm back along its approach held 12 / 3 / 0 of 12

@@ -38,7 +38,7 @@
    ``max_deviation`` optionally also bounds every joint's distance from the waiting posture
    (closer to the postures the handover was tuned and trained on, further from the hand).
 
-The position and direction weights, ``ALIGNMENT_ROUNDS`` and ``TEMPLATE_PRIOR_WEIGHT`` were
+The position and direction weights, ``ALIGNMENT_ROUNDS`` and ``TEMPLATE_PRIOR_WEIGHT`` (in ``tuning``) were
 chosen on synthetic human hands (``grasp.training.synthesis``, seed ``TUNING_SEED`` of
 ``benchmarks/photo_retarget.py``, not its scoring seed, with 2 and 8 mm keypoint noise;
 ``--choose-prior`` prints the prior's sweep) and the SVH's own keypoints, never on real
@@ -83,23 +83,15 @@ from handover_drake.hand.schunk import (
 )
 from handover_drake.hand.schunk_postures import WAITING_POSTURES
 from handover_drake.hand.topologies import get_topology
+from handover_drake.tuning import (
+    ALIGNMENT_ROUNDS,
+    FINGER_DIRECTION_WEIGHT,
+    FINGER_POSITION_WEIGHT,
+    TEMPLATE_PRIOR_WEIGHT,
+    THUMB_DIRECTION_WEIGHT,
+    THUMB_POSITION_WEIGHT,
+)
 
-# Cost weights: per square metre of keypoint position error (fingers, thumb), and per unit of
-# (1 - cos) of a bone's angle (fingers, thumb); chosen on synthetic hands (module docstring):
-# ten times more or less direction weight, or a tenth of the position weight, all gave a
-# larger residual and fewer posed hands of the hand's grasp.
-FINGER_POSITION_WEIGHT: float = 1.0e4
-THUMB_POSITION_WEIGHT: float = 3.0e3
-FINGER_DIRECTION_WEIGHT: float = 10.0
-THUMB_DIRECTION_WEIGHT: float = 10.0
-# Per square radian of an actuated joint's distance from the topology's waiting posture: the
-# least weight of the sweep (0, 1, 3, 10, 30, 100, 300, 1000, 1e4) at which the posed SVH reads
-# as the synthetic hand's grasp in >= 90 % (synthetic hands, TUNING_SEED; module docstring).
-TEMPLATE_PRIOR_WEIGHT: float = 300.0
-# Rounds of re-fitting the hand's rotation onto the SVH to the bones of the SVH posed like it:
-# synthetic hands of TUNING_SEED, fingertip residual median 5.3 / 4.8 / 4.9 / 5.1 mm for 0 / 1 / 2 /
-# 4 rounds (2 mm keypoint noise), 17.4 / 13.4 mm for 0 / 1 (8 mm).
-ALIGNMENT_ROUNDS: int = 1
 # The pulls ``retarget_to_schunk_as`` tries in turn.
 PRIOR_LADDER: tuple[float, ...] = (0.0, *(2.0**k for k in range(15)))  # 0, 1, 2, 4, ..., 16384
 
