@@ -9,7 +9,6 @@ from pathlib import Path
 from handover_drake.cli.errors import EXIT_NOTHING_SUCCEEDED, EXIT_OK, run_command
 from handover_drake.evaluation.backends import BACKENDS, RAY_INSTALL
 from handover_drake.evaluation.runner import (
-    DEFAULT_SCENARIO,
     FIDELITIES,
     PARTIAL_FILE,
     EvaluationSettings,
@@ -17,6 +16,7 @@ from handover_drake.evaluation.runner import (
 )
 from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.rl.config import read_run_config
+from handover_drake.rl.env_config import DYNAMIC_SCENARIO
 from handover_drake.rl.run_folder import MODEL_FILES
 from handover_drake.trials.seeds import TEST_SEED_START
 from handover_drake.tuning import CLOSING_GATE
@@ -55,8 +55,8 @@ def parse_args(argv: list[str] | None) -> EvaluationSettings:
                                           "(HOST:6379, or auto; default: a local Ray of --workers CPUs)")
     parser.add_argument("--fidelity", choices=FIDELITIES, default="dynamic",
                         help="kinematic: the training env, no closing check (default dynamic)")
-    parser.add_argument("--scenario", default=DEFAULT_SCENARIO,
-                        help=f"named station scenario of the dynamic trials (default {DEFAULT_SCENARIO})")
+    parser.add_argument("--scenario", default=DYNAMIC_SCENARIO,
+                        help=f"named station scenario of the dynamic trials (default {DYNAMIC_SCENARIO})")
     parser.add_argument("--closing-gate", type=float, default=1000 * CLOSING_GATE,
                         help=f"mm: the hand closes once the object is this close (default {1000 * CLOSING_GATE:g})")
     parser.add_argument("--resume", action="store_true",

@@ -45,7 +45,6 @@ from handover_drake.tuning import CLOSING_GATE
 
 JOB_TRIALS = 25  # trials per job: what a worker runs at once, and what a resumed evaluation may redo
 PARTIAL_FILE = "results.partial.json"  # the finished jobs of an evaluation under way
-DEFAULT_SCENARIO = DYNAMIC_SCENARIO
 SHIPPED_EVALUATION = Path("out") / "evaluation_shipped"  # the default output folder of `evaluate shipped`
 SETTING_DEFAULTS = {"baseline": True}  # what results files written before a setting existed had
 FIDELITIES = ("dynamic", "kinematic")
@@ -68,7 +67,7 @@ class EvaluationSettings:
     topologies: tuple = TOPOLOGIES
     seed: int = TEST_SEED_START
     fidelity: str = "dynamic"
-    scenario: str = DEFAULT_SCENARIO
+    scenario: str = DYNAMIC_SCENARIO
     closing_gate: float = CLOSING_GATE
     shield_margin: float | None = None
     baseline: bool = True

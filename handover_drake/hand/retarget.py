@@ -180,16 +180,16 @@ def retarget_to_schunk_as(keypoints_right, topology: str, accept: Callable[[np.n
     keypoints = _validated(keypoints_right)
     topology = get_topology(topology).code
     _check_deviation(topology, max_deviation)
-    aligned = _retargeter().align(keypoints)
-    result = None
+    if len(prior_weights) == 0:
+        raise ValueError("prior_weights is empty")
     for weight in prior_weights:
         if not weight >= 0.0:
             raise ValueError(f"prior weights must be >= 0, got {weight}")
+    aligned = _retargeter().align(keypoints)
+    for weight in prior_weights:
         result = _retargeter().retarget(keypoints, topology, float(weight), max_deviation, aligned)
         if accept(result.keypoints):
             return replace(result, accepted=True)
-    if result is None:
-        raise ValueError("prior_weights is empty")
     return replace(result, accepted=False)
 
 

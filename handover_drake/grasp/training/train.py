@@ -240,17 +240,8 @@ def default_model_data(seed: int = 0, recipe: str = "shipped") -> tuple[np.ndarr
       distance test calls 27 % of the grasp hands "unlike any topology" (the shipped model none), so
       41 % of them come out uncertain against 22 %: not shipped.
 
-    "clean" was chosen on the validation persons only (``VALIDATION_PERSON_SEEDS``, 40 persons; the
-    benchmark's test persons chose nothing), accuracy at k = 0 / 3 (``GraspClassifier.adapt``),
-    training seed 0 unless said: "shipped" 0.961 / 0.985; its exact half without noise or dropout
-    0.968 / 0.989 (seed 1: 0.965 / 0.987), with 4 mm and 2 % 0.939 / 0.977; exact shares 0.25, 0.75,
-    1.0 (noisy exact half) 0.929, 0.955, 0.946 at k = 0; batch 256 with the cosine decay over 100
-    epochs as accurate as the paper's batch 64 at a constant 1e-3; then 50 epochs 0.969 / 0.990,
-    1,000 persons 0.969 / 0.990 (mean of seeds 0-2), and twice the grasps of 2,000 persons 0.971 /
-    0.990 (seeds 0-2: 0.972, 0.970, 0.972 / 0.989, 0.989, 0.990), the recipe kept; four times the
-    grasps (40 epochs) 0.974 / 0.988; 200 epochs, weight decay 0.05, label smoothing 0.1 (0.957 /
-    0.967) or an auxiliary reconstruction head gained nothing at k = 0; the twice-as-large set with
-    2 mm noise and 1 % dropout on its exact half 0.962 / 0.985, with 2 mm noise only 0.968 / 0.987.
+    "clean" was chosen on the validation persons only (``VALIDATION_PERSON_SEEDS``; the benchmark's
+    test persons chose nothing): ``benchmarks/grasp_accuracy.py --validation``.
     """
     if recipe not in RECIPES:
         raise ValueError(f"unknown recipe {recipe!r}; expected one of {tuple(RECIPES)}")
