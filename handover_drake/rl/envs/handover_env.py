@@ -111,8 +111,10 @@ class HandoverEnv(gym.Env):
             else:
                 # One context serves every episode, and a plant's sampled output ports keep
                 # the last step's contact results through SetDefaultContext and Initialize:
-                # the next episode would start "touching". Unsampled ports report the
-                # contacts of the current state.
+                # the station's ``contact_results`` (drawn by Meshcat's contact visualizer)
+                # would show the last episode's contacts at the next one's start. Unsampled
+                # ports report the contacts of the current state. (The env's own contact
+                # count comes from the geometry: ``station.contacts.count_contacts_between``.)
                 plant_config = copy.copy(scenario.plant_config)
                 plant_config.use_sampled_output_ports = False
                 scenario = scenario.replace(plant_config=plant_config)
