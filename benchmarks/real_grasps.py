@@ -7,7 +7,9 @@ Each photo of ``real_grasps/labels.json`` goes through the recogniser's own path
 (``grasp.recognition.recognize_image``: MediaPipe, 60° field of view), left hands are
 mirrored, and a predict_fn gives the six calibrated topology probabilities and the
 "uncertain" answer: by default the shipped classifier (or ``--model``), which must never
-have seen these photos (refused otherwise); with ``--loso``, leave-one-source-out
+have seen these photos (refused otherwise, except for its grasp gate: a gate fitted on the
+photos, ``grasp.training.gate_training``, is refitted leave-one-source-out, each source's
+hands gated by the gate fitted on the other sources); with ``--loso``, leave-one-source-out
 (``grasp.training.real_training.leave_one_source_out``): each source's hands scored by
 the synthetic model tuned and calibrated on the other sources only. ``--before`` also
 scores an older model as is and prints the before/after table of the targets.
@@ -22,7 +24,7 @@ Scored: hands found (overall, per label); top-1 accuracy on found hands with a g
 label (label != none), strict and with the labellers' second choice (``alt``) counting
 half, over all labels and over the sure ones (confidence medium/high), and on the sure
 ones the classifier answered (not uncertain); how many grasp and ``none`` hands it
-called uncertain; per-source accuracy; the confusion matrix (rows true label incl.
+called uncertain (and how many of the ``none`` hands labelled with confidence medium/high); per-source accuracy; the confusion matrix (rows true label incl.
 none, columns predicted, "uncertain" and "no hand"); calibration (10-bin reliability
 diagram of top-1 probability vs accuracy, expected calibration error); the abstention trade-off (abstain when the top probability
 is below t, t = 0.30..0.99: share of found grasp hands answered, accuracy on those, share
@@ -136,7 +138,8 @@ def score(records: list[GraspPhoto], hands: dict[str, Hand], predict_fn: Predict
         "per_label": {label: _label_counts([r for r in rows if r["label"] == label], label) for label in LABELS},
         "accuracy": {"all": _accuracy(grasp), "sure": _accuracy([r for r in grasp if r["confidence"] in SURE]),
                      "sure_answered": _accuracy([r for r in grasp if r["confidence"] in SURE and not r["uncertain"]])},
-        "uncertain": {"grasp": _mean([r["uncertain"] for r in grasp]), "none": _mean([r["uncertain"] for r in none])},
+        "uncertain": {"grasp": _mean([r["uncertain"] for r in grasp]), "none": _mean([r["uncertain"] for r in none]),
+                      "none_sure": _mean([r["uncertain"] for r in none if r["confidence"] in SURE])},
         "per_source": {source: {"photos": sum(r["source"] == source for r in rows),
                                 "found": sum(r["source"] == source for r in found),
                                 **_accuracy([r for r in grasp if r["source"] == source])}
@@ -328,7 +331,7 @@ def summary_line(metrics: dict) -> str:
             f"{_pct(acc['all']['strict'])} of {acc['all']['n']} found grasp hands (alt half "
             f"{_pct(acc['all']['alt_half'])}), sure labels {_pct(acc['sure']['strict'])} (target 85%; answered "
             f"{_pct(acc['sure_answered']['strict'])} of {acc['sure_answered']['n']}), none->uncertain "
-            f"{_pct(unc['none'])} (target 80%), grasp->uncertain {_pct(unc['grasp'])} (target <= 10%), ECE "
+            f"{_pct(unc['none'])} (target 80%; sure none {_pct(unc.get('none_sure'))}), grasp->uncertain {_pct(unc['grasp'])} (target <= 10%), ECE "
             f"{_num(metrics['calibration']['ece'])} (target 0.05)")
 
 
@@ -339,6 +342,7 @@ def print_comparison(runs: dict[str, dict]) -> None:
             ("all grasp labels, alt half", lambda m: _pct(m["accuracy"]["all"]["alt_half"])),
             ("sure labels answered, accuracy", lambda m: _pct(m["accuracy"]["sure_answered"]["strict"])),
             ("none -> uncertain (>= 80%)", lambda m: _pct(m["uncertain"]["none"])),
+            ("sure none -> uncertain", lambda m: _pct(m["uncertain"].get("none_sure"))),
             ("grasp -> uncertain (<= 10%)", lambda m: _pct(m["uncertain"]["grasp"])),
             ("ECE (<= 0.05)", lambda m: _num(m["calibration"]["ece"])),
             ("mean top p, grasp hands", lambda m: _num(np.mean([r["top_p"] for r in m["per_photo"]
@@ -409,12 +413,36 @@ def adapt_by_source(records: list[GraspPhoto], hands: dict[str, Hand]) -> dict:
     return {"rows": rows, "before": _mean([r["before"] for r in rows]), "after": _mean([r["after"] for r in rows])}
 
 
-def _held_out_predict_fn(model: Path | None) -> PredictFn:
+def gate_loso_predict_fn(classifier, records: list[GraspPhoto], hands: dict[str, Hand]) -> PredictFn:
+    """``classifier``'s probabilities and uncertain answers, its grasp gate replaced by the gate fitted on
+    the other sources for each source's hands (``gate_training.leave_one_source_out_gate``)."""
+    from handover_drake.grasp.training.gate_training import leave_one_source_out_gate, synthetic_gate_hands
+    from handover_drake.grasp.training.real_training import real_hands_from_photos
+
+    real = real_hands_from_photos(records, hands)
+    _, gated = leave_one_source_out_gate(real, synthetic_gate_hands())
+    _, probabilities, uncertain = classifier.with_calibration(classifier.calibration.with_gate(None)).classify(
+        real.keypoints)
+    answers = {image: (p, bool(u or g)) for image, p, u, g in zip(real.images, probabilities, uncertain, gated)}
+    return answers_predict_fn(answers, real)
+
+
+def _gate_fitted_on_photos(model: Path | None) -> bool:
+    from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
+
+    gate = GraspClassifier.load(model or DEFAULT_MODEL_PATH).calibration.gate
+    return gate is not None and gate.real_hands > 0
+
+
+def _held_out_predict_fn(model: Path | None, records: list[GraspPhoto], hands: dict[str, Hand]) -> PredictFn:
     from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
 
     path = model or DEFAULT_MODEL_PATH
-    if "real_hands" in GraspClassifier.load(path).metadata:
+    classifier = GraspClassifier.load(path)
+    if "real_hands" in classifier.metadata:
         raise ValueError(f"{path} was tuned on real photos: scoring it on them is no held-out figure; use --loso")
+    if _gate_fitted_on_photos(path):
+        return gate_loso_predict_fn(classifier, records, hands)
     return classifier_predict_fn(path)
 
 
@@ -444,12 +472,14 @@ def main(argv: list[str] | None = None) -> int:
         records, hands = load_hands(args)
         runs = {}
         if args.before:
-            runs["before"] = run(records, hands, classifier_predict_fn(args.before), f"before: {args.before}", args)
-        predict_fn = loso_answers(records, hands) if args.loso else _held_out_predict_fn(args.model)
+            runs["before"] = run(records, hands, _held_out_predict_fn(args.before, records, hands),
+                                 f"before: {args.before}", args)
+        predict_fn = loso_answers(records, hands) if args.loso else _held_out_predict_fn(args.model, records, hands)
     except (SetupError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    name = "leave-one-source-out" if args.loso else str(args.model or "shipped model")
+    name = "leave-one-source-out" if args.loso else str(args.model or "shipped model") + (
+        " (gate leave-one-source-out)" if _gate_fitted_on_photos(args.model) else "")
     metrics = runs["after"] = run(records, hands, predict_fn, name, args)
     title = f"{len(records)} real photos, {name}"
     figures = [plot_confusion(metrics, args.out / "confusion.png", title),

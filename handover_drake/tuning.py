@@ -108,3 +108,12 @@ ALIGNMENT_ROUNDS: int = 1
 # authors' placement, 3 mm): a card 0 / 4 / 8 mm back along its approach held 12 / 3 / 0 of 12
 # (benchmarks/closing_tolerance.py --topologies wt --offsets 0 4 8, seeds 5500-5511).
 CLOSING_GATE = 0.003
+
+# --- The grasp gate (grasp.training.gate_training) ---------------------------------------------
+# The logistic regression's L2 penalty and the synthetic hands' total weight (times the real
+# hands'): the grid 1 / 10 / 30 x 0 / 1 / 3, leave-one-source-out on the labelled real photos
+# with the threshold nested in each fold (`python -m handover_drake.grasp.training.gate_training
+# --sweep`): the most none hands uncertain with <= 10 % of the grasp hands (54 % of 13 and 10 % of 41
+# at 30 x 1 and 30 x 3; the lighter synthetic weight taken).
+GATE_L2: float = 30.0
+GATE_SYNTHETIC_WEIGHT: float = 1.0

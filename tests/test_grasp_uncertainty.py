@@ -71,7 +71,8 @@ def shipped():
 
 
 def test_shipped_model_is_calibrated_and_classify_agrees_with_predict(shipped, tmp_path):
-    assert shipped.calibration.temperature > 0 and 0 < shipped.calibration.threshold < 1
+    calibration = shipped.calibration
+    assert calibration.temperature > 0 and (0 < calibration.threshold < 1 or calibration.gate is not None)
     keypoints = make_dataset(10, 2, seed=11).keypoints
     codes, probabilities, uncertain = shipped.classify(keypoints)
     labels, p = shipped.predict(keypoints)

@@ -20,7 +20,9 @@ from handover_drake.grasp.training.train import (
 EPILOG = """Time on 2 CPU cores: the default protocol (paper split + leave-individuals-out) a few
 minutes, --test a few seconds, --default-model (the shipped weights) about 3 minutes, with
 --real ../shared/real_grasps about 2 more (reading the keypoints cache out/real_grasps/keypoints.npz,
-or running MediaPipe, the [vision] extra, to write it)."""
+or running MediaPipe, the [vision] extra, to write it). The shipped model then gets its grasp
+gate from the real photos: python -m handover_drake.grasp.training.gate_training --shared ../shared
+(seconds; without it the model answers "uncertain" by its top probability and distance tests)."""
 
 
 def main(argv: list[str] | None = None) -> None:

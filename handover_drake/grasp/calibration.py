@@ -1,12 +1,14 @@
 """Calibrated probabilities and the "uncertain" answer of the grasp classifier.
 
-Two tests decide that a hand is uncertain:
+Three tests decide that a hand is uncertain (each off until fitted):
 
 - the top probability, after temperature scaling (softmax(logits / T)), is below
   ``threshold``;
 - the hand is unlike every topology: the Mahalanobis distance of the MLP's last hidden
   layer (32 units) to the nearest topology's mean (one covariance shared by the
-  topologies, fitted on training data) is above ``distance_threshold``.
+  topologies, fitted on training data) is above ``distance_threshold``;
+- the grasp gate (``grasp.gate.GraspGate``, on the keypoints themselves) scores it below
+  its threshold: the hand holds no grasp.
 
 ``fit_temperature``, ``choose_threshold`` and ``FeatureDistance.fit`` derive them from
 validation data (held-out logits and labels); :class:`Calibration` holds them and is
@@ -18,6 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from handover_drake.grasp.gate import GraspGate
 
 NUM_TOPOLOGIES = 6
 TEMPERATURE_GRID = np.exp(np.linspace(np.log(0.05), np.log(50.0), 400))
@@ -83,12 +87,13 @@ class FeatureDistance:
 
 @dataclass(frozen=True)
 class Calibration:
-    """Temperature, top-probability threshold and the distance test (or None: no distance test)."""
+    """Temperature, top-probability threshold, the distance test and the grasp gate (None: no such test)."""
 
     temperature: float = 1.0
     threshold: float = 0.0
     distance: FeatureDistance | None = None
     distance_threshold: float = float("inf")
+    gate: GraspGate | None = None
 
     def __post_init__(self):
         if not self.temperature > 0.0:
@@ -99,18 +104,31 @@ class Calibration:
     def probabilities(self, logits: np.ndarray) -> np.ndarray:
         return softmax(logits, self.temperature)
 
-    def uncertain(self, probabilities: np.ndarray, hidden: np.ndarray) -> np.ndarray:
-        """(N,) bool: top probability below the threshold, or too far from every topology."""
-        low = np.asarray(probabilities).max(axis=1) < self.threshold
-        if self.distance is None:
-            return low
-        return low | (self.distance(hidden) > self.distance_threshold)
+    def uncertain(self, probabilities: np.ndarray, hidden: np.ndarray, keypoints=None) -> np.ndarray:
+        """(N,) bool: top probability below the threshold, too far from every topology, or (with a gate,
+        which needs the ``keypoints`` (N, 21, 3)) no grasp."""
+        out = np.asarray(probabilities).max(axis=1) < self.threshold
+        if self.distance is not None:
+            out = out | (self.distance(hidden) > self.distance_threshold)
+        if self.gate is not None:
+            if keypoints is None:
+                raise ValueError("this calibration has a grasp gate: uncertain() needs the keypoints")
+            out = out | self.gate.uncertain(keypoints)
+        return out
+
+    def with_gate(self, gate: GraspGate | None, threshold: float | None = None,
+                  distance_threshold: float | None = None) -> "Calibration":
+        """This calibration with ``gate`` (and, where given, new probability and distance thresholds)."""
+        return Calibration(self.temperature, self.threshold if threshold is None else threshold, self.distance,
+                           self.distance_threshold if distance_threshold is None else distance_threshold, gate)
 
     def to_dict(self) -> dict:
         out = {"temperature": float(self.temperature), "threshold": float(self.threshold),
                "distance_threshold": float(self.distance_threshold)}
         if self.distance is not None:
             out.update(distance_means=self.distance.means.tolist(), distance_precision=self.distance.precision.tolist())
+        if self.gate is not None:
+            out["gate"] = self.gate.to_dict()
         return out
 
     @classmethod
@@ -119,5 +137,6 @@ class Calibration:
             return cls()
         distance = (FeatureDistance(np.array(data["distance_means"]), np.array(data["distance_precision"]))
                     if "distance_means" in data else None)
+        gate = GraspGate.from_dict(data["gate"]) if "gate" in data else None
         return cls(float(data["temperature"]), float(data["threshold"]), distance,
-                   float(data.get("distance_threshold", float("inf"))))
+                   float(data.get("distance_threshold", float("inf"))), gate)

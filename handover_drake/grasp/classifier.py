@@ -5,14 +5,15 @@ output layer is applied by :meth:`GraspMLP.probabilities` and
 :meth:`GraspClassifier.predict_proba`.
 
 :meth:`GraspClassifier.classify` adds the "uncertain" answer and calibrated probabilities
-(``grasp.calibration``); :meth:`GraspClassifier.adapt` gives a classifier for one person
-(``grasp.person``).
+(``grasp.calibration``, with the grasp gate of ``grasp.gate``); :meth:`GraspClassifier.adapt`
+gives a classifier for one person (``grasp.person``).
 
 A saved model is a ``torch.save`` dict: ``state_dict``, ``metadata`` (``preprocessing``,
 ``topologies``, ``layer_sizes``, ``calibration`` and whatever the trainer adds, e.g. data
 seed and accuracy). ``GraspClassifier.load_default()`` loads the model shipped in
 ``handover_drake/grasp/data/grasp_mlp.pt`` (trained by ``python -m
-handover_drake.grasp.training.train --default-model``).
+handover_drake.grasp.train --default-model``, then given its grasp gate, fitted on the labelled
+real photos, by ``python -m handover_drake.grasp.training.gate_training --shared ../shared``).
 """
 
 from __future__ import annotations
@@ -127,7 +128,7 @@ class GraspClassifier:
         """(codes (N,) object array, None where uncertain; probabilities (N, 6); uncertain (N,) bool)."""
         hidden, logits = self.hidden_and_logits(keypoints)
         probabilities = self.calibration.probabilities(logits)
-        uncertain = self.calibration.uncertain(probabilities, hidden)
+        uncertain = self.calibration.uncertain(probabilities, hidden, keypoints)
         codes = np.array(TOPOLOGIES, dtype=object)[probabilities.argmax(axis=1)]
         codes[uncertain] = None
         return codes, probabilities, uncertain
