@@ -236,9 +236,10 @@ def default_model_data(seed: int = 0, recipe: str = "shipped") -> tuple[np.ndarr
       noise and 1 % dropout; batch 64, Adam at a constant lr 1e-3, 100 epochs.
     - "clean": 12,000 human grasps of 2,000 persons (one of each topology per person), the exact half
       without noise or dropout; batch 256, Adam with a cosine decay from 2e-3 over 50 epochs (about
-      30 s on one core against about 4 min). Better on synthetic persons, but on the real photos its
-      distance test calls 27 % of the grasp hands "unlike any topology" (the shipped model none), so
-      41 % of them come out uncertain against 22 %: not shipped.
+      30 s on one core against about 4 min). Better on synthetic persons after adaptation, but with
+      the same grasp gate (``grasp.gate``, which decides "uncertain" in the shipped calibration) it is
+      right on fewer real grasp hands (12 % against 15 %; ``benchmarks/real_grasps.py --model``): not
+      shipped.
 
     "clean" was chosen on the validation persons only (``VALIDATION_PERSON_SEEDS``; the benchmark's
     test persons chose nothing): ``benchmarks/grasp_accuracy.py --validation``.
