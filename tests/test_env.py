@@ -268,3 +268,32 @@ def test_the_translation_slows_near_the_target_and_the_overshoot_stays_small():
         overshoot[radius] = -observation[0]
     assert overshoot[0.0] > 0.005
     assert overshoot[0.03] < 0.003
+
+
+def test_a_touch_margin_counts_the_hand_as_touched_before_the_object_reaches_it():
+    margin = 0.004
+    plain = HandoverEnv(topologies=("wh",), receiver_clearance=margin + 0.001)  # the same receivers
+    guarded = HandoverEnv(topologies=("wh",), touch_margin=margin, receiver_clearance=margin + 0.001)
+    servo, early = StraightLineServo(), []
+    for seed in range(4):  # the straight-line servo runs into wh's fingers in about half of its approaches
+        observation, _ = plain.reset(seed=seed)
+        guarded.reset(seed=seed)
+        assert guarded.backend.X_WO.IsExactlyEqualTo(plain.backend.X_WO)
+        for _ in range(60):
+            action = servo.act(observation)
+            observation, _, _, _, info = plain.step(action)
+            guarded.step(action)
+            backend = guarded.backend
+            assert guarded.backend.contact_count() >= info["contact_count"]
+            if backend.contact_count() > info["contact_count"] == 0:
+                early.append(backend.object_clearance(backend.X_WO))
+            if info["contact_count"]:
+                break
+    assert early and all(clearance < margin for clearance in early)
+
+
+def test_a_touch_margin_is_a_kinematic_training_option_below_the_receivers_clearance():
+    with pytest.raises(ValueError, match="receiver_clearance above it"):
+        HandoverEnv(touch_margin=0.002, receiver_clearance=0.002)
+    with pytest.raises(ValueError, match="kinematic fidelity"):
+        HandoverEnv(fidelity="dynamic", touch_margin=0.002, receiver_clearance=0.003)

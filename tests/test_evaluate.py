@@ -10,6 +10,7 @@ from handover_drake.cli.evaluate import parse_args
 from handover_drake.cli.train import main as train_main
 from handover_drake.control.servos import CorridorServo
 from handover_drake.evaluation.protocol import make_trial_env, run_trial, sweep_success
+from handover_drake.evaluation.runner import BASELINE as BASELINE_INDEX
 from handover_drake.evaluation.runner import evaluate
 from handover_drake.rl.env_config import HandoverEnvConfig
 from handover_drake.rl.run_folder import load_trained_policy
@@ -212,7 +213,8 @@ def test_shield_runs_both_policies_behind_the_clearance_shield_and_is_a_setting(
         evaluate_main([*arguments, "--shield", "-1"])
 
 
-def test_no_baseline_runs_the_policy_alone_and_is_a_setting(tiny_run, tmp_path, monkeypatch):
+def _recorded_policy_indices(monkeypatch) -> list[int]:
+    """The policy_index of every job the evaluation runs from now on, in order."""
     import handover_drake.evaluation.runner as evaluation
 
     run_trials, policy_indices = evaluation.run_job, []
@@ -222,6 +224,11 @@ def test_no_baseline_runs_the_policy_alone_and_is_a_setting(tiny_run, tmp_path, 
         return run_trials(job)
 
     monkeypatch.setattr(evaluation, "run_job", recorded)
+    return policy_indices
+
+
+def test_no_baseline_runs_the_policy_alone_and_is_a_setting(tiny_run, tmp_path, monkeypatch):
+    policy_indices = _recorded_policy_indices(monkeypatch)
     arguments = [str(tiny_run), "--trials", "2", "--topologies", "wh", "--fidelity", "kinematic", "--no-progress",
                  "--out", str(tmp_path)]
     results = evaluate_main([*arguments, "--no-baseline"])
@@ -235,3 +242,25 @@ def test_no_baseline_runs_the_policy_alone_and_is_a_setting(tiny_run, tmp_path, 
     del older["baseline"]  # as written before the setting existed: with the baseline
     results_file.write_text(json.dumps(older))
     assert len(evaluate_main([*arguments, "--rerun", "wh"])["trials"]) == 4
+
+
+def test_baseline_only_runs_the_servo_alone_and_is_a_setting(tiny_run, tmp_path, monkeypatch):
+    policy_indices = _recorded_policy_indices(monkeypatch)
+    arguments = [str(tiny_run), "--trials", "2", "--topologies", "wh", "rc", "--fidelity", "kinematic",
+                 "--no-progress", "--out", str(tmp_path), "--baseline-only"]
+    results = evaluate_main(arguments)
+    assert policy_indices == [BASELINE_INDEX] * 2 and set(results["summary"]) == {BASELINE}
+    assert [r["policy"] for r in results["trials"]] == [BASELINE] * 4
+    assert results["trained_policy"] is False and results["baseline"] is True
+    policy_indices.clear()
+    rerun = evaluate_main([*arguments, "--rerun", "rc"])  # the servo's finished wh trials kept
+
+    def without_wall_time(trials):
+        return [{k: v for k, v in trial.items() if k != "wall_time"} for trial in trials]
+
+    assert policy_indices == [BASELINE_INDEX]
+    assert without_wall_time(rerun["trials"]) == without_wall_time(results["trials"])
+    with pytest.raises(ValueError, match=r"other settings \(baseline, trained_policy\)"):
+        evaluate_main([a for a in arguments if a != "--baseline-only"] + ["--no-baseline", "--rerun", "wh"])
+    with pytest.raises(SystemExit):
+        evaluate_main([*arguments, "--no-baseline"])  # the two flags exclude each other

@@ -12,11 +12,13 @@ from handover_drake.rl.run_folder import SHIPPED_FILES, load_shipped_policy
 from handover_drake.trials.seeds import VALIDATION_SEED_BASE, trial_seed
 
 
-def test_the_shipped_policy_is_the_default_presets_and_small():
+def test_the_shipped_policy_is_the_last_stage_of_its_recipe_and_small():
     assert sorted(p.name for p in SHIPPED.iterdir() if p.is_file()) == sorted(SHIPPED_FILES)
     assert sum(p.stat().st_size for p in SHIPPED.iterdir()) < 500_000  # a few hundred kB
     config = read_run_config("shipped")
-    assert config.preset == "default" and config.seed == 0 and resolve_run_dir("shipped") == SHIPPED
+    # default -> clearance -> dynamic (README, "Everyday commands"): the last stage's config
+    assert (config.preset, config.init_from, config.seed) == ("dynamic", "runs/clearance", 0)
+    assert config.env.fidelity == "dynamic" and resolve_run_dir("shipped") == SHIPPED
 
 
 def test_the_shipped_policy_acts_within_the_action_bounds():

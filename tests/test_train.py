@@ -162,3 +162,14 @@ def test_bad_input_gives_clear_errors(tmp_path):
         archive.writestr("other", "x")
     with pytest.raises(ValueError, match="corrupt model file"):
         check_model_file(tmp_path / "model.zip")
+
+
+def test_the_clearance_preset_fine_tunes_a_run_with_a_touch_margin(test_run, tmp_path):
+    preset = load_preset("clearance")
+    assert preset.env.fidelity == "kinematic" and preset.imitation is None
+    assert 0 < preset.env.touch_margin < preset.env.receiver_clearance
+    run_dir = tmp_path / "clear"
+    main(["--preset", "clearance", "--init-from", str(test_run), "--test", "--run-dir", str(run_dir), "--no-progress"])
+    fine_tuned = read_run_config(run_dir)
+    assert fine_tuned.init_from == str(test_run) and fine_tuned.env.touch_margin == preset.env.touch_margin
+    assert (run_dir / "best_model.zip").is_file() and not (run_dir / "pretrained.zip").exists()

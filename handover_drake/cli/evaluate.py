@@ -24,7 +24,7 @@ from handover_drake.tuning import CLOSING_GATE
 EPILOG = f"""Time: a dynamic trial takes 3-8 s on one CPU core (most of it the 2 ms closing and hold),
 so the policy's 600 trials of the full protocol (100 trials x 6 topologies) take about 35 min
 with --workers 2 on 2 cores, and the baseline adds its own 600 (--no-baseline leaves them
-out); --fidelity kinematic runs in about a minute. A policy trained with
+out, --baseline-only runs them alone); --fidelity kinematic runs in about a minute. A policy trained with
 `train --test` is untrained: about 0 % success is expected for it.
 --backend ray runs the jobs as Ray tasks (the same results), on a local Ray of --workers CPUs
 or on a running cluster with --address (README, "Many machines"); it needs the extra:
@@ -66,13 +66,17 @@ def parse_args(argv: list[str] | None) -> EvaluationSettings:
                              "keeping the others")
     parser.add_argument("--shield", type=float, metavar="MM",
                         help="run both policies behind the clearance shield with this margin (mm)")
-    parser.add_argument("--no-baseline", action="store_true",
-                        help="run the trained policy's trials only, without the straight-line servo's")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--no-baseline", action="store_true",
+                       help="run the trained policy's trials only, without the straight-line servo's")
+    which.add_argument("--baseline-only", action="store_true",
+                       help="run the straight-line servo's trials only (the run's config still sets the env)")
     args = parser.parse_args(argv)
     return EvaluationSettings(
         run_dir=args.run_dir, model=args.model, trials=args.trials, topologies=tuple(args.topologies), seed=args.seed,
         fidelity=args.fidelity, scenario=args.scenario, closing_gate=args.closing_gate / 1000,
         shield_margin=None if args.shield is None else args.shield / 1000, baseline=not args.no_baseline,
+        trained_policy=not args.baseline_only,
         workers=args.workers, backend=args.backend, address=args.address, recordings=not args.no_recording,
         out_dir=args.out, progress=not args.no_progress, resume=args.resume, rerun=tuple(args.rerun))
 

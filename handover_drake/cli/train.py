@@ -4,7 +4,7 @@
                                    [--total-timesteps N] [--test]
     python -m handover_drake.train --resume RUN_DIR
     python -m handover_drake.train --preset dynamic --init-from RUN_DIR [--run-dir DIR]
-    python -m handover_drake.train --run-dir runs/shipped --ship   # the policy shipped in the package
+    python -m handover_drake.train --preset dynamic --init-from runs/clearance --run-dir runs/shipped --ship
 """
 
 from __future__ import annotations
@@ -31,7 +31,12 @@ EPILOG = f"""presets ({PRESETS_FILE.relative_to(PRESETS_FILE.parents[2])}):
   default   behaviour-cloned corridor servo, then PPO on the kinematic env, 600,000 steps
             (about 20-25 min on 2 CPU cores; 8 envs in one process)
   paper     the paper's hyperparameters, PPO alone, 20,000 episodes (hours)
-  dynamic   fine-tuning of a run (--init-from) in the dynamic fidelity (about an hour)
+  clearance fine-tuning of a run (--init-from) to keep 2 mm clear of the receiver's hand,
+            kinematic, 300,000 steps (about 7 min on one core)
+  dynamic   fine-tuning of a run (--init-from) in the dynamic fidelity, 60,000 steps
+            (about 12 min on 2 cores)
+The shipped policy is default -> clearance -> dynamic, each stage --init-from the one
+before, the last with --ship (README, "Everyday commands").
 --test shrinks any preset to seconds (a smoke test: its policy is untrained)."""
 
 

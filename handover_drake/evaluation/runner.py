@@ -2,8 +2,8 @@
 
 ``evaluate(EvaluationSettings(...))`` runs, for each topology, ``trials`` seeded trials
 (``trials.seeds.trial_seed``: the same receivers, postures and starts for every policy;
-by default from the test range) of the run's policy and, with ``baseline``, of the
-straight-line servo, with the protocol of ``evaluation.protocol``. Into ``out_dir``
+by default from the test range) of the run's policy (unless ``trained_policy`` is off)
+and, with ``baseline``, of the straight-line servo, with the protocol of ``evaluation.protocol``. Into ``out_dir``
 (default ``RUN_DIR/evaluation``): ``results.json`` (every trial and the summaries,
 atomically), ``success_vs_threshold.png`` (the threshold sweep), one Meshcat recording
 per topology ``recording_<topology>.html`` (the policy's first trial). The jobs run in
@@ -46,8 +46,9 @@ from handover_drake.tuning import CLOSING_GATE
 JOB_TRIALS = 25  # trials per job: what a worker runs at once, and what a resumed evaluation may redo
 PARTIAL_FILE = "results.partial.json"  # the finished jobs of an evaluation under way
 SHIPPED_EVALUATION = Path("out") / "evaluation_shipped"  # the default output folder of `evaluate shipped`
-SETTING_DEFAULTS = {"baseline": True}  # what results files written before a setting existed had
+SETTING_DEFAULTS = {"baseline": True, "trained_policy": True}  # what results files written before a setting existed had
 FIDELITIES = ("dynamic", "kinematic")
+TRAINED, BASELINE = 0, 1  # a job's policy_index: the run's trained policy, the straight-line servo
 
 
 @dataclasses.dataclass
@@ -56,8 +57,8 @@ class EvaluationSettings:
     ``trials`` per topology of ``topologies`` from seed base ``seed`` (default: the test
     range), in ``fidelity`` ("dynamic": scenario ``scenario``, the hand closing at
     ``closing_gate`` m; "kinematic": no closing check, no recordings), behind the clearance
-    shield with ``shield_margin`` (m; None: the run's own setting), with the straight-line
-    servo's trials beside (``baseline``); ``workers`` processes of ``backend`` ("pool" or
+    shield with ``shield_margin`` (m; None: the run's own setting), the trained policy's
+    trials (``trained_policy``) and the straight-line servo's (``baseline``); ``workers`` processes of ``backend`` ("pool" or
     "ray", on the Ray cluster at ``address`` if given: ``evaluation.backends``),
     ``recordings``, ``out_dir``, ``progress``, ``resume``, ``rerun`` (module docstring)."""
 
@@ -71,6 +72,7 @@ class EvaluationSettings:
     closing_gate: float = CLOSING_GATE
     shield_margin: float | None = None
     baseline: bool = True
+    trained_policy: bool = True
     workers: int = 1
     backend: str = "pool"
     address: str | None = None
@@ -83,6 +85,8 @@ class EvaluationSettings:
     def validated(self) -> "EvaluationSettings":
         """``self`` with paths resolved and recordings off in the kinematic fidelity; ValueError
         naming a bad setting."""
+        if not (self.trained_policy or self.baseline):
+            raise ValueError("nothing to evaluate: neither the trained policy nor the baseline")
         if self.trials < 1 or self.workers < 1:
             raise ValueError(f"--trials and --workers must be >= 1, got {self.trials} and {self.workers}")
         if self.model not in MODEL_FILES:
@@ -109,7 +113,7 @@ class EvaluationSettings:
         """The env of the trials: the run's own (its eq. 2, twist, target source...) without
         its training options, in this evaluation's fidelity, scenario and shield."""
         changes = dict(fidelity=self.fidelity, terminate_on_contact=False, near_start_fraction=0.0,
-                       receiver_clearance=None)
+                       receiver_clearance=None, touch_margin=None)
         if self.fidelity == "dynamic":
             changes["scenario_name"] = self.scenario
         if self.shield_margin is not None:
@@ -122,12 +126,17 @@ class EvaluationSettings:
                 "trials_per_topology": self.trials, "seed": self.seed,
                 "scenario": self.scenario if self.fidelity == "dynamic" else None,
                 "closing_gate": self.closing_gate, "topologies": list(self.topologies),
-                "recordings": self.recordings, "shield_margin": env.shield_margin, "baseline": self.baseline}
+                "recordings": self.recordings, "shield_margin": env.shield_margin, "baseline": self.baseline,
+                "trained_policy": self.trained_policy}
+
+    def policy_indices(self) -> list[int]:
+        """The policies evaluated, as ``TrialJob.policy_index`` numbers them."""
+        return [TRAINED] * self.trained_policy + [BASELINE] * self.baseline
 
 
 class TrialJob(NamedTuple):
     """One job of an evaluation (what a worker runs): trials ``indices`` of one topology and
-    one policy (``policy_index`` into the run's policy and the baseline)."""
+    one policy (``policy_index``: ``TRAINED`` or ``BASELINE``)."""
 
     run_dir: Path
     model: str
@@ -139,8 +148,8 @@ class TrialJob(NamedTuple):
     closing_gate: float
 
 
-def _policies(run_dir: Path, model: str, baseline: bool = True) -> list:
-    return [load_trained_policy(run_dir, model)] + ([StraightLineServo()] if baseline else [])
+def _policy(run_dir: Path, model: str, index: int):
+    return load_trained_policy(run_dir, model) if index == TRAINED else StraightLineServo()
 
 
 def _setting(settings: dict, key: str):
@@ -149,7 +158,7 @@ def _setting(settings: dict, key: str):
 
 def run_job(job: TrialJob) -> list[dict]:
     """The trials of ``job``, each from its seed."""
-    policy = _policies(job.run_dir, job.model)[job.policy_index]
+    policy = _policy(job.run_dir, job.model, job.policy_index)
     env = make_trial_env(job.env.replace(topologies=[job.topology]))
     return [run_trial(env, policy, trial_seed(job.seed, job.topology, i), job.closing_gate) for i in job.indices]
 
@@ -160,19 +169,20 @@ def evaluate(settings: EvaluationSettings) -> dict:
 
     s = settings.validated()
     config = read_run_config(s.run_dir)
-    policies = _policies(s.run_dir, s.model, s.baseline)
+    indices = s.policy_indices()
+    policies = {index: _policy(s.run_dir, s.model, index) for index in indices}
     env = s.trial_env_config(config.env)
     s.out_dir.mkdir(parents=True, exist_ok=True)
     recorded_settings = s.record(env)
     partial = s.out_dir / PARTIAL_FILE
     # absolute where it is a folder here: the Ray workers of a cluster start in other folders
     job_run_dir = s.run_dir.absolute() if s.run_dir.is_dir() else s.run_dir
-    keys, recorded, jobs = _plan_jobs(s.topologies, len(policies), s.trials, s.recordings,
+    keys, recorded, jobs = _plan_jobs(s.topologies, indices, s.trials, s.recordings,
                                       (job_run_dir, s.model), (s.seed, env, s.closing_gate))
     done = _finished_jobs(partial, recorded_settings) if s.resume else {}
     if s.rerun:
         kept = _jobs_of_results(s.out_dir / "results.json", recorded_settings, keys, jobs,
-                                [p.name for p in policies])
+                                {index: policy.name for index, policy in policies.items()})
         done = {key: records for key, records in kept.items() if records[0]["topology"] not in s.rerun}
 
     def finished(key: str, records: list[dict]) -> None:
@@ -191,7 +201,7 @@ def evaluate(settings: EvaluationSettings) -> dict:
 
                 meshcat = Meshcat()
                 for key, topology in to_record.items():
-                    finished(key, [record_trial(meshcat, policies[0], env.replace(topologies=[topology]),
+                    finished(key, [record_trial(meshcat, policies[indices[0]], env.replace(topologies=[topology]),
                                                 trial_seed(s.seed, topology, 0),
                                                 s.out_dir / f"recording_{topology}.html", s.closing_gate)])
             # the policy's jobs before the baseline's: an interrupted evaluation has the policy's figures first
@@ -220,16 +230,16 @@ def evaluate(settings: EvaluationSettings) -> dict:
     return results
 
 
-def _plan_jobs(topologies, num_policies: int, trials: int, recordings: bool, policy_args: tuple,
+def _plan_jobs(topologies, policy_indices: list[int], trials: int, recordings: bool, policy_args: tuple,
                trial_args: tuple) -> tuple[list[str], dict, dict]:
     """The evaluation's jobs: every key in the order of the results; key -> topology of the
-    policy's recorded first trials (with ``recordings``); key -> the arguments of
+    first policy's recorded first trials (with ``recordings``); key -> the arguments of
     ``run_job`` (a TrialJob: ``policy_args``, the policy's index, the topology, at most
     ``JOB_TRIALS`` trial indices, ``trial_args``) of the other trials."""
     keys, recorded, jobs = [], {}, {}
     for topology in topologies:
-        for index in range(num_policies):
-            first = 1 if recordings and index == 0 else 0
+        for index in policy_indices:
+            first = 1 if recordings and index == policy_indices[0] else 0
             if first:
                 keys.append(f"recording/{topology}")
                 recorded[keys[-1]] = topology
@@ -240,7 +250,7 @@ def _plan_jobs(topologies, num_policies: int, trials: int, recordings: bool, pol
     return keys, recorded, jobs
 
 
-def _jobs_of_results(path: Path, settings: dict, keys: list[str], jobs: dict, policy_names: list[str]) -> dict:
+def _jobs_of_results(path: Path, settings: dict, keys: list[str], jobs: dict, policy_names: dict) -> dict:
     """The jobs (key -> records, as ``_plan_jobs`` keys them) of the finished evaluation
     ``path`` (a results.json); FileNotFoundError / ValueError naming a missing file, one made
     with other settings or one whose trials are not those the settings plan."""
@@ -258,7 +268,7 @@ def _jobs_of_results(path: Path, settings: dict, keys: list[str], jobs: dict, po
     done, start = {}, 0
     for key in keys:
         job = jobs.get(key)
-        planned = ([(0, key.split("/")[1], 0)] if job is None
+        planned = ([(next(iter(policy_names)), key.split("/")[1], 0)] if job is None  # a recorded first trial
                    else [(job.policy_index, job.topology, i) for i in job.indices])
         records = trials[start:start + len(planned)]
         start += len(planned)

@@ -45,6 +45,9 @@ class HandoverEnvConfig:
     the hand (a training curriculum, kinematic only). ``arm_response``: the share of the
     way to its command the kinematic arm covers per step. ``receiver_clearance``: redraw
     receivers whose target leaves the object no more room than this (None: keep all).
+    ``touch_margin``: count the hand as touched where the AR10 or the object comes within
+    this distance of it, not only where they penetrate (a training option teaching the
+    policy to keep clear; kinematic only, below ``receiver_clearance``; None: off).
     ``translation_scale``, ``rotation_scale``, ``slowdown_radius``: the twist
     (``control.twist_command``). ``shield_margin``: the clearance shield's margin (None:
     off; ``control.clearance_shield``). ``scenario_name`` / ``scenario_text``: the station's
@@ -64,6 +67,7 @@ class HandoverEnvConfig:
     near_start_fraction: float = 0.0
     arm_response: float = DEFAULT_RESPONSE
     receiver_clearance: typing.Optional[float] = None
+    touch_margin: typing.Optional[float] = None
     translation_scale: float = TwistScales.translation
     rotation_scale: float = TwistScales.rotation
     slowdown_radius: float = TwistScales.slowdown_radius
@@ -85,6 +89,13 @@ class HandoverEnvConfig:
             raise ValueError("start_noise must be >= 0 and near_start_fraction in [0, 1]")
         if self.near_start_fraction and self.fidelity != "kinematic":
             raise ValueError("near_start_fraction (a training curriculum) needs the kinematic fidelity")
+        if self.touch_margin is not None:
+            if self.fidelity != "kinematic" or self.touch_margin <= 0:
+                raise ValueError(f"touch_margin (a training option) needs the kinematic fidelity and a positive "
+                                 f"margin, got {self.touch_margin} in the {self.fidelity} fidelity")
+            if self.receiver_clearance is None or self.receiver_clearance <= self.touch_margin:
+                raise ValueError(f"touch_margin {self.touch_margin} needs a receiver_clearance above it (got "
+                                 f"{self.receiver_clearance}): a target with less room would count as touching")
         if not 0.0 < self.arm_response <= 1.0:
             raise ValueError(f"arm_response must be in (0, 1], got {self.arm_response}")
         return self

@@ -107,7 +107,8 @@ class HandoverEnv(gym.Env):
                                               target_from_keypoints=self.config.target_source == "station")
             if self.fidelity == "kinematic":
                 self._backends[topology] = KinematicHandover(MakeHandoverStation(scenario), self.scales,
-                                                             self.config.arm_response, self.shield)
+                                                             self.config.arm_response, self.shield,
+                                                             self.config.touch_margin)
             else:
                 # One context serves every episode, and a plant's sampled output ports keep
                 # the last step's contact results through SetDefaultContext and Initialize:

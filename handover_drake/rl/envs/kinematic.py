@@ -12,7 +12,8 @@ context is then set to those positions (the receiver's posture set once at reset
 and the contact points between the human hand and the robot or the object are the
 penetrating point pairs of ``QueryObject.ComputePointPairPenetration``; the station's
 context filters every other pair out of its queries (``contacts.query_only_pairs_between``),
-so that the query skips them. With a ``shield`` (``systems.clearance_shield``) the desired
+so that the query skips them. With a ``touch_margin`` (a training option) the pairs of the
+AR10 or the object with the hand that are apart by less than it count as well. With a ``shield`` (``systems.clearance_shield``) the desired
 pose of each step is shielded against the AR10's and the object's pairs with the hand.
 """
 
@@ -64,12 +65,13 @@ class KinematicHandover:
     current state; ``move_arm_toward(X_WO)`` places the object by IK."""
 
     def __init__(self, station: HandoverStation, scales: TwistScales, response: float = DEFAULT_RESPONSE,
-                 shield: ClearanceShield | None = None):
+                 shield: ClearanceShield | None = None, touch_margin: float | None = None):
         if not 0.0 < response <= 1.0:
             raise ValueError(f"arm response must be in (0, 1], got {response}")
         self.station = station
         self._scales = scales
         self._shield = shield
+        self._touch_margin = touch_margin
         self._response = float(response)
         handles = station.handles
         self._handles = handles
@@ -155,8 +157,14 @@ class KinematicHandover:
 
     def contact_count(self) -> int:
         """The penetrating point pairs between the human hand and the robot or the object
-        (the only pairs the station's context lets its queries consider)."""
-        return len(self._query_port.Eval(self._context).ComputePointPairPenetration())
+        (the only pairs the station's context lets its queries consider), and with a
+        ``touch_margin`` the AR10's and the object's pairs with the hand apart by less."""
+        query = self._query_port.Eval(self._context)
+        count = len(query.ComputePointPairPenetration())
+        if self._touch_margin is not None:
+            count += sum(0.0 <= pair.distance < self._touch_margin
+                         for pair in close_pairs(query, self._human, self._shielded, self._touch_margin))
+        return count
 
     def _set_arm(self, q: np.ndarray) -> None:
         self._control_plant.SetPositions(self._control_context, q)

@@ -64,10 +64,10 @@ HandoverDrake-v0:
     eval_freq: 100000
   dynamic:
     # Fine-tuning in the dynamic fidelity: `train --preset dynamic --init-from RUN` starts
-    # from RUN's policy (a kinematic run of the default preset; the networks must match)
-    # and trains on the station's contact dynamics (scenario hydroelastic, as the
-    # evaluation), where the arm tracks its command less precisely than the kinematic
-    # model. No curriculum starts (kinematic only); a small learning rate keeps what the
+    # from RUN's policy (a kinematic run; the networks must match) and trains on the
+    # station's contact dynamics (the evaluation's scenario, rl.env_config.DYNAMIC_SCENARIO),
+    # where the arm tracks its command less precisely and later than the kinematic model.
+    # No curriculum starts (kinematic only); a small learning rate keeps what the
     # kinematic run learned.
     n_envs: 2  # the dynamic env is simulation-bound: one process per core
     vec_env: subproc
@@ -76,8 +76,19 @@ HandoverDrake-v0:
     learning_rate: 3.0e-5
     n_steps: 512
     imitation: null
-    env: {fidelity: dynamic, scenario_name: hydroelastic, terminate_on_contact: true, distance_scale: 0.02,
-                 receiver_clearance: 0.002}
+    env: {fidelity: dynamic, terminate_on_contact: true, distance_scale: 0.02, receiver_clearance: 0.002}
     checkpoint_freq: 10000
     eval_freq: 20000
     n_eval_episodes: 12
+  clearance:
+    # Fine-tuning a kinematic run (`train --preset clearance --init-from RUN`, e.g. the
+    # shipped policy) to keep clear of the receiver's fingers without the clearance shield:
+    # the hand counts as touched (eq. 2's n_c, and the episode ends) where the AR10 or the
+    # object comes within `touch_margin` of it. The dynamic arm tracks its command a few
+    # millimetres off the kinematic one (docs/RESULTS.md), which turns a kinematic graze
+    # into a touch; receivers whose target leaves less room than the margin plus 1 mm are
+    # redrawn. No behaviour cloning (it starts from a policy); the curriculum starts stay.
+    total_timesteps: 300000
+    imitation: null
+    env: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true, distance_scale: 0.02,
+                 receiver_clearance: 0.003, touch_margin: 0.002}
