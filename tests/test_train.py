@@ -164,7 +164,7 @@ def test_bad_input_gives_clear_errors(tmp_path):
         check_model_file(tmp_path / "model.zip")
 
 
-def test_the_clearance_preset_fine_tunes_a_run_with_a_touch_margin(test_run, tmp_path):
+def test_the_clearance_preset_fine_tunes_a_run_with_a_touch_margin_and_needs_one(test_run, tmp_path):
     preset = load_preset("clearance")
     assert preset.env.fidelity == "kinematic" and preset.imitation is None
     assert 0 < preset.env.touch_margin < preset.env.receiver_clearance
@@ -173,3 +173,6 @@ def test_the_clearance_preset_fine_tunes_a_run_with_a_touch_margin(test_run, tmp
     fine_tuned = read_run_config(run_dir)
     assert fine_tuned.init_from == str(test_run) and fine_tuned.env.touch_margin == preset.env.touch_margin
     assert (run_dir / "best_model.zip").is_file() and not (run_dir / "pretrained.zip").exists()
+    with pytest.raises(ValueError, match="give --init-from"):
+        main(["--preset", "clearance", "--test", "--run-dir", str(tmp_path / "from_nothing")])
+    assert not (tmp_path / "from_nothing").exists()

@@ -40,6 +40,9 @@ before, the last with --ship (README, "Everyday commands").
 --test shrinks any preset to seconds (a smoke test: its policy is untrained)."""
 
 
+FINE_TUNING_PRESETS = ("clearance", "dynamic")  # presets that start from another run's policy (--init-from)
+
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m handover_drake.train", description="Train PPO on HandoverDrake-v0.",
                                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -65,6 +68,9 @@ def main(argv: list[str] | None = None) -> Path:
         config = read_run_config(args.resume)
         run_dir = args.resume
     else:
+        if args.preset in FINE_TUNING_PRESETS and args.init_from is None:
+            raise ValueError(f"preset {args.preset} fine-tunes a run's policy: give --init-from RUN_DIR "
+                             "(a run of the default preset, or shipped)")
         config = load_preset(args.preset, ENV_ID)
         if args.init_from is not None:
             config = config.replace(init_from=str(args.init_from))
