@@ -34,7 +34,7 @@ EPILOG = f"""presets ({PRESETS_FILE.relative_to(PRESETS_FILE.parents[2])}):
   clearance fine-tuning of a run (--init-from) to keep 2 mm clear of the receiver's hand,
             kinematic, 300,000 steps (about 7 min on one core)
   dynamic   fine-tuning of a run (--init-from) in the dynamic fidelity, 60,000 steps
-            (about 12 min on 2 cores)
+            (about 10 min on 2 cores)
 The shipped policy is default -> clearance -> dynamic, each stage --init-from the one
 before, the last with --ship (README, "Everyday commands").
 --test shrinks any preset to seconds (a smoke test: its policy is untrained)."""
