@@ -66,11 +66,8 @@ NUM_BINS = 10
 PredictFn = Callable[[np.ndarray], tuple]  # right-hand keypoints (N, 21, 3) -> (probabilities (N, 6), uncertain (N,))
 
 
-def classifier_predict_fn(model: Path | None = None) -> PredictFn:
-    """The calibrated probabilities and uncertain answers of the classifier in ``model`` (default: the shipped one)."""
-    from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
-
-    classifier = GraspClassifier.load(model or DEFAULT_MODEL_PATH)
+def classifier_predict_fn(classifier) -> PredictFn:
+    """The calibrated probabilities and uncertain answers of ``classifier`` (a ``GraspClassifier``)."""
     return lambda keypoints: classifier.classify(keypoints)[1:]
 
 
@@ -427,23 +424,19 @@ def gate_loso_predict_fn(classifier, records: list[GraspPhoto], hands: dict[str,
     return answers_predict_fn(answers, real)
 
 
-def _gate_fitted_on_photos(model: Path | None) -> bool:
-    from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
-
-    gate = GraspClassifier.load(model or DEFAULT_MODEL_PATH).calibration.gate
-    return gate is not None and gate.real_hands > 0
-
-
-def _held_out_predict_fn(model: Path | None, records: list[GraspPhoto], hands: dict[str, Hand]) -> PredictFn:
+def _held_out_predict_fn(model: Path | None, records: list[GraspPhoto], hands: dict[str, Hand]) -> tuple[PredictFn, bool]:
+    """(predict_fn, whether its gate is refitted leave-one-source-out) of the classifier in ``model``
+    (default: the shipped one); ValueError for a classifier tuned on the photos."""
     from handover_drake.grasp.classifier import DEFAULT_MODEL_PATH, GraspClassifier
 
     path = model or DEFAULT_MODEL_PATH
     classifier = GraspClassifier.load(path)
     if "real_hands" in classifier.metadata:
         raise ValueError(f"{path} was tuned on real photos: scoring it on them is no held-out figure; use --loso")
-    if _gate_fitted_on_photos(path):
-        return gate_loso_predict_fn(classifier, records, hands)
-    return classifier_predict_fn(path)
+    gate = classifier.calibration.gate
+    if gate is not None and gate.real_hands > 0:  # a gate fitted on the photos
+        return gate_loso_predict_fn(classifier, records, hands), True
+    return classifier_predict_fn(classifier), False
 
 
 def run(records, hands, predict_fn: PredictFn, name: str, args) -> dict:
@@ -472,14 +465,15 @@ def main(argv: list[str] | None = None) -> int:
         records, hands = load_hands(args)
         runs = {}
         if args.before:
-            runs["before"] = run(records, hands, _held_out_predict_fn(args.before, records, hands),
+            runs["before"] = run(records, hands, _held_out_predict_fn(args.before, records, hands)[0],
                                  f"before: {args.before}", args)
-        predict_fn = loso_answers(records, hands) if args.loso else _held_out_predict_fn(args.model, records, hands)
+        predict_fn, gate_loso = ((loso_answers(records, hands), False) if args.loso
+                                 else _held_out_predict_fn(args.model, records, hands))
     except (SetupError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     name = "leave-one-source-out" if args.loso else str(args.model or "shipped model") + (
-        " (gate leave-one-source-out)" if _gate_fitted_on_photos(args.model) else "")
+        " (gate leave-one-source-out)" if gate_loso else "")
     metrics = runs["after"] = run(records, hands, predict_fn, name, args)
     title = f"{len(records)} real photos, {name}"
     figures = [plot_confusion(metrics, args.out / "confusion.png", title),

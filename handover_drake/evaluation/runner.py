@@ -3,10 +3,11 @@
 ``evaluate(EvaluationSettings(...))`` runs, for each topology, ``trials`` seeded trials
 (``trials.seeds.trial_seed``: the same receivers, postures and starts for every policy;
 by default from the test range) of the run's policy (unless ``trained_policy`` is off)
-and, with ``baseline``, of the straight-line servo, with the protocol of ``evaluation.protocol``. Into ``out_dir``
-(default ``RUN_DIR/evaluation``): ``results.json`` (every trial and the summaries,
-atomically), ``success_vs_threshold.png`` (the threshold sweep), one Meshcat recording
-per topology ``recording_<topology>.html`` (the policy's first trial). The jobs run in
+and, with ``baseline``, of the straight-line servo, with the protocol of
+``evaluation.protocol``. Into ``out_dir`` (default ``RUN_DIR/evaluation``):
+``results.json`` (every trial and the summaries, atomically), ``success_vs_threshold.png``
+(the threshold sweep), one Meshcat recording per topology ``recording_<topology>.html``
+(the first evaluated policy's first trial). The jobs run in
 this process, a process pool or as Ray tasks (``evaluation.backends``), with the same
 results trial for trial (wall times aside). While it runs,
 ``results.partial.json`` keeps every finished job (``JOB_TRIALS`` trials of one topology
@@ -46,7 +47,8 @@ from handover_drake.tuning import CLOSING_GATE
 JOB_TRIALS = 25  # trials per job: what a worker runs at once, and what a resumed evaluation may redo
 PARTIAL_FILE = "results.partial.json"  # the finished jobs of an evaluation under way
 SHIPPED_EVALUATION = Path("out") / "evaluation_shipped"  # the default output folder of `evaluate shipped`
-SETTING_DEFAULTS = {"baseline": True, "trained_policy": True}  # what results files written before a setting existed had
+# what results files written before a setting existed had
+SETTING_DEFAULTS = {"baseline": True, "trained_policy": True}
 FIDELITIES = ("dynamic", "kinematic")
 TRAINED, BASELINE = 0, 1  # a job's policy_index: the run's trained policy, the straight-line servo
 
@@ -58,8 +60,9 @@ class EvaluationSettings:
     range), in ``fidelity`` ("dynamic": scenario ``scenario``, the hand closing at
     ``closing_gate`` m; "kinematic": no closing check, no recordings), behind the clearance
     shield with ``shield_margin`` (m; None: the run's own setting), the trained policy's
-    trials (``trained_policy``) and the straight-line servo's (``baseline``); ``workers`` processes of ``backend`` ("pool" or
-    "ray", on the Ray cluster at ``address`` if given: ``evaluation.backends``),
+    trials (``trained_policy``) and the straight-line servo's (``baseline``); ``workers``
+    processes of ``backend`` ("pool" or "ray", on the Ray cluster at ``address`` if given:
+    ``evaluation.backends``),
     ``recordings``, ``out_dir``, ``progress``, ``resume``, ``rerun`` (module docstring)."""
 
     run_dir: Path

@@ -17,7 +17,7 @@ saved in the classifier's metadata as plain lists and floats.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -119,8 +119,8 @@ class Calibration:
     def with_gate(self, gate: GraspGate | None, threshold: float | None = None,
                   distance_threshold: float | None = None) -> "Calibration":
         """This calibration with ``gate`` (and, where given, new probability and distance thresholds)."""
-        return Calibration(self.temperature, self.threshold if threshold is None else threshold, self.distance,
-                           self.distance_threshold if distance_threshold is None else distance_threshold, gate)
+        changes = {"threshold": threshold, "distance_threshold": distance_threshold}
+        return replace(self, gate=gate, **{k: v for k, v in changes.items() if v is not None})
 
     def to_dict(self) -> dict:
         out = {"temperature": float(self.temperature), "threshold": float(self.threshold),

@@ -87,10 +87,8 @@ def _fit_weights_only(real: RealHands, synthetic: SyntheticHands, l2: float, syn
 def out_of_fold_scores(real: RealHands, synthetic: SyntheticHands, l2: float = GATE_L2,
                        synthetic_weight: float = GATE_SYNTHETIC_WEIGHT) -> np.ndarray:
     """(N,) each real hand's score by the gate weights fitted without its source (no threshold involved)."""
-    sources = np.array(real.sources)
     scores = np.empty(len(real))
-    for source in sorted(set(real.sources)):
-        held = sources == source
+    for _, held in real.source_folds():
         scores[held] = _fit_weights_only(real.subset(~held), synthetic, l2, synthetic_weight).score(
             real.keypoints[held])
     return scores
@@ -110,10 +108,8 @@ def fit_gate(real: RealHands, synthetic: SyntheticHands, l2: float = GATE_L2,
 def leave_one_source_out_gate(real: RealHands, synthetic: SyntheticHands, l2: float = GATE_L2,
                               synthetic_weight: float = GATE_SYNTHETIC_WEIGHT) -> tuple[np.ndarray, np.ndarray]:
     """(scores (N,), uncertain (N,) bool) of each real hand by :func:`fit_gate` on the other sources."""
-    sources = np.array(real.sources)
     scores, uncertain = np.empty(len(real)), np.zeros(len(real), bool)
-    for source in sorted(set(real.sources)):
-        held = sources == source
+    for _, held in real.source_folds():
         gate = fit_gate(real.subset(~held), synthetic, l2, synthetic_weight)
         scores[held] = gate.score(real.keypoints[held])
         uncertain[held] = scores[held] < gate.threshold

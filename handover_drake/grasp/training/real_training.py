@@ -81,6 +81,11 @@ class RealHands:
     def is_grasp(self) -> np.ndarray:
         return np.array([label != "none" for label in self.labels])
 
+    def source_folds(self):
+        """(source, held (N,) bool: that source's hands) for each source, sorted: leave-one-source-out's folds."""
+        sources = np.array(self.sources)
+        return [(source, sources == source) for source in sorted(set(self.sources))]
+
 
 def real_hands_from_photos(records, hands) -> RealHands:
     """The found hands of ``grasp.real_photos`` records (left hands mirrored); hands the keypoint
@@ -195,8 +200,7 @@ def leave_one_source_out(base: GraspClassifier, real: RealHands, replay: Replay,
     """Per held-out source, :func:`train_with_real` on the others scores it: {image: (probabilities (6,),
     uncertain)}, and the calibration of each fold {source: dict}."""
     answers, calibrations = {}, {}
-    for source in sorted(set(real.sources)):
-        held = np.array([s == source for s in real.sources])
+    for source, held in real.source_folds():
         classifier = train_with_real(base, real.subset(~held), replay, seed)
         _, probabilities, uncertain = classifier.classify(real.keypoints[held])
         for image, p, u in zip(real.subset(held).images, probabilities, uncertain):
