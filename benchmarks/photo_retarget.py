@@ -2,7 +2,7 @@
 
     .venv-vision/bin/python benchmarks/photo_retarget.py [--shared ../shared] [--out out/photo_retarget]
         [--keypoints-cache out/real_grasps/keypoints.npz] [--synthetic N] [--handovers N] [--no-shield]
-        [--max-deviation RAD] [--choose-prior N]
+        [--max-deviation RAD] [--no-hold-check] [--synthetic-handovers N] [--choose-prior N] [--no-photos]
 
 Photos: every photo of ``real_grasps/labels.json`` (which includes ``real_hands``), with
 MediaPipe's keypoints through ``real_grasps.py``'s loader and cache (left hands
@@ -11,8 +11,10 @@ Each found hand is retargeted twice: as is (``hand.retarget.retarget_to_schunk``
 "free") and, where the shipped classifier (``GraspClassifier.load_default``) recognises its
 topology (not "uncertain"), as that grasp (``trials.photo_handover.pose_receiver``: the
 least pull towards the topology's waiting posture with which the classifier reads the
-posed SVH as that topology; the receiver of ``demo --photo``; ``--max-deviation`` also
-keeps every joint within RAD of that waiting posture). Scored over the found hands
+posed SVH as that topology ("read"), then, unless ``--no-hold-check``, the least pull of
+``HOLD_CHECK_PULLS`` from there with which the posed SVH also holds the topology's object in
+a scripted handover (``holds_in_scripted_handover``); the receiver of ``demo --photo``;
+``--max-deviation`` also keeps every joint within RAD of that waiting posture). Scored over the found hands
 and over the recognised ones: the fingertip residual (mm; against the hand with each finger
 scaled to the SVH's, and against the hand scaled as a whole), its median and 90th
 percentile over all fingertips, per finger; the posed SVH's topology (argmax) against the
@@ -25,7 +27,9 @@ Before the photos, two checks that need no photo (``--synthetic`` N per topology
 skip): the SVH's own keypoints at random postures, scaled by 1.3 and turned by a random
 rotation, retargeted back (keypoint error, joint error); and synthetic human hands of a
 seed nothing was chosen on (``SYNTHETIC_SEED``; ``grasp.training.synthesis``, 2 mm
-observation noise), scored as the photos. ``--choose-prior`` N: the sweep that chose
+observation noise), scored as the photos (posed as read, without the hold check); with
+``--synthetic-handovers`` N, N of them per topology (another draw of that seed) posed as the
+photos are and handed over as they are: the check that needs no photo. ``--choose-prior`` N: the sweep that chose
 ``tuning.TEMPLATE_PRIOR_WEIGHT`` (synthetic hands of ``TUNING_SEED``, N per
 topology; a fixed pull for every hand: residual and same-topology share per weight).
 Writes ``results.json`` into ``--out``; the last printed line is a one-line summary.
@@ -38,6 +42,7 @@ import json
 import sys
 import time
 from collections import Counter
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +59,7 @@ from handover_drake.grasp.training.synthesis import (
 from handover_drake.grasp.validation import validate_keypoints
 from handover_drake.hand.retarget import retarget_to_schunk
 from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER, SchunkKinematics
-from handover_drake.trials.photo_handover import pose_receiver
+from handover_drake.trials.photo_handover import holds_in_scripted_handover, pose_receiver
 from handover_drake.tuning import TEMPLATE_PRIOR_WEIGHT
 
 SYNTHETIC_SEED = 7  # scoring only: nothing was chosen on it
@@ -114,14 +119,21 @@ def synthetic_hands(per_topology: int, rng: np.random.Generator) -> tuple[np.nda
     return samples.keypoints, labels
 
 
-def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: float | None = None) -> dict:
-    """One hand: its topology, the free and the posed (as its recognised grasp) SVH, and their scores."""
+def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: float | None = None,
+             hold_check: bool = False) -> dict:
+    """One hand: its topology, the free and the posed (as its recognised grasp; with ``hold_check``
+    also holding its object) SVH, and their scores."""
     codes, probabilities, uncertain = classifier.classify(keypoints[None])
     code = None if uncertain[0] else str(codes[0])
     start = time.perf_counter()
     free = retarget_to_schunk(keypoints)
     free_seconds = time.perf_counter() - start
-    posed = pose_receiver(keypoints, code, classifier.classify, max_deviation) if code is not None else free
+    receiver = None
+    if code is not None:
+        holds = partial(holds_in_scripted_handover, topology=code) if hold_check else None
+        receiver = pose_receiver(keypoints, code, classifier.classify, max_deviation, holds)
+    posed = free if receiver is None else receiver.posed
+    read = free if receiver is None else receiver.read
     seconds = time.perf_counter() - start
     _, p, unc = classifier.classify(np.array([free.keypoints, posed.keypoints]))
     photo_topology = TOPOLOGIES[int(probabilities[0].argmax())]
@@ -130,7 +142,11 @@ def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: 
            "free_topology": TOPOLOGIES[int(p[0].argmax())], "free_uncertain": bool(unc[0]),
            "posed_topology": TOPOLOGIES[int(p[1].argmax())], "posed_uncertain": bool(unc[1]),
            "posed_p": float(p[1].max()), "prior_weight": float(posed.prior_weight),
-           "accepted": posed.accepted, "scale": posed.scale, "q": posed.q.tolist(), "q_free": free.q.tolist(),
+           "prior_weight_read": float(read.prior_weight),
+           "hold_checks": 0 if receiver is None else receiver.hold_checks,
+           "receiver_holds": None if receiver is None else receiver.holds,
+           "read_fingertip_residual_m": read.fingertip_residual_m.tolist(),
+           "accepted": read.accepted, "scale": posed.scale, "q": posed.q.tolist(), "q_free": free.q.tolist(),
            "fingertip_residual_m": posed.fingertip_residual_m.tolist(),
            "fingertip_residual_uniform_m": posed.fingertip_residual_uniform_m.tolist(),
            "free_fingertip_residual_m": free.fingertip_residual_m.tolist(),
@@ -149,6 +165,7 @@ def pose_metrics(rows: list[dict]) -> dict:
 
     def over(rs: list[dict]) -> dict:
         return {"hands": len(rs), "posed": _stats([r["fingertip_residual_m"] for r in rs]),
+                "read": _stats([r["read_fingertip_residual_m"] for r in rs]),
                 "posed_uniform": _stats([r["fingertip_residual_uniform_m"] for r in rs]),
                 "free": _stats([r["free_fingertip_residual_m"] for r in rs]),
                 "free_uniform": _stats([r["free_fingertip_residual_uniform_m"] for r in rs]),
@@ -163,6 +180,9 @@ def pose_metrics(rows: list[dict]) -> dict:
         "reads_as_recognised": _share(bool(r["accepted"]) for r in recognised),
         "prior_weights": dict(sorted(Counter(f"{r['prior_weight']:g}" for r in recognised).items(),
                                      key=lambda kv: float(kv[0]))),
+        "pulled_further_to_hold": sum(r["prior_weight"] > r["prior_weight_read"] for r in recognised),
+        "no_posture_holds": sum(r["receiver_holds"] is False for r in recognised),
+        "hold_checks": sum(r["hold_checks"] for r in recognised),
         "free_misreads": dict(Counter(f"{r['photo_topology']}->{r['free_topology']}" for r in recognised
                                       if not r["free_same_topology"]).most_common())}}
 
@@ -203,7 +223,16 @@ def choose_prior(per_topology: int, classifier: GraspClassifier) -> dict:
             "least_weight_reaching_goal": chosen}
 
 
-def photo_rows(records, hands, classifier: GraspClassifier, max_deviation: float | None = None) -> list[dict]:
+def synthetic_handover_rows(per_topology: int, classifier: GraspClassifier, rng: np.random.Generator,
+                            max_deviation: float | None, hold_check: bool) -> list[dict]:
+    """``pose_row`` for synthetic human hands posed as the photos are (for ``run_handovers``)."""
+    keypoints, labels = synthetic_hands(per_topology, rng)
+    return [{"image": f"synthetic_{i}_{TOPOLOGIES[label]}", "label": TOPOLOGIES[label], "found": True,
+             **pose_row(k, classifier, max_deviation, hold_check)} for i, (k, label) in enumerate(zip(keypoints, labels))]
+
+
+def photo_rows(records, hands, classifier: GraspClassifier, max_deviation: float | None = None,
+               hold_check: bool = False) -> list[dict]:
     """One row per photo: found or not, and ``pose_row``'s scores."""
     rows = []
     for record in records:
@@ -217,7 +246,8 @@ def photo_rows(records, hands, classifier: GraspClassifier, max_deviation: float
         except ValueError as exc:
             row["rejected"] = str(exc)
             continue
-        row.update(found=True, handedness=hand.handedness, **pose_row(keypoints, classifier, max_deviation))
+        row.update(found=True, handedness=hand.handedness,
+                   **pose_row(keypoints, classifier, max_deviation, hold_check))
     return rows
 
 
@@ -250,7 +280,8 @@ def print_poses(title: str, m: dict) -> None:
         g = m[group]
         if not g["hands"]:
             continue
-        for key, name in (("free", "free"), ("posed", "posed"), ("free_uniform", "free, uniform scale"),
+        for key, name in (("free", "free"), ("read", "read as the grasp"), ("posed", "posed"),
+                          ("free_uniform", "free, uniform scale"),
                           ("posed_uniform", "posed, uniform scale")):
             s = g[key]
             rows.append([f"{group} ({g['hands']}): {name}", _mm(s["median_m"]), _mm(s["p90_m"]),
@@ -265,12 +296,22 @@ def print_poses(title: str, m: dict) -> None:
          f"{_pct(m['found']['free_same_topology'])} / {_pct(m['found']['same_topology'])} of {m['found']['hands']}"],
         ["posed reads as the recognised grasp (not uncertain)", _pct(r["reads_as_recognised"])],
         ["pull used (weight: hands)", " ".join(f"{w}: {n}" for w, n in r["prior_weights"].items())],
+        ["pulled further to hold / no posture held / scripted hold checks",
+         f"{r['pulled_further_to_hold']} / {r['no_posture_holds']} / {r['hold_checks']}"],
         ["free pose read as another grasp (hand -> SVH: n)",
          " ".join(f"{k}: {n}" for k, n in r["free_misreads"].items()) or "-"],
         ["seconds per retarget, free median / posed median / max",
          "-" if r["seconds_per_retarget"] is None else
          "{free_median:.3f} / {posed_median:.3f} / {posed_max:.3f}".format(**r["seconds_per_retarget"])],
     ])
+
+
+def print_handovers(title: str, ho: dict) -> None:
+    """``run_handovers``'s totals."""
+    print_table(title, ["measure", "value"], [
+        ["held (SUCCESS) / trials", f"{ho['held']} / {ho['trials']} ({_pct(ho['hold_rate'])})"],
+        ["statuses", " ".join(f"{k}: {n}" for k, n in ho["statuses"].items())],
+        ["wall time (s)", f"{ho['wall_time_s']:.0f}"]])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -287,19 +328,28 @@ def main(argv: list[str] | None = None) -> int:
                              "(default: no bound; 0.13 is two standard deviations of the per-joint shift of the "
                              "env's receiver postures, schunk_postures.GraspHabit)")
     parser.add_argument("--no-shield", action="store_true", help="the handovers without the clearance shield")
+    parser.add_argument("--no-hold-check", action="store_true",
+                        help="pose the receiver only as far as the classifier needs (no scripted hold check)")
+    parser.add_argument("--no-photos", action="store_true",
+                        help="only the checks that need no photo (no ../shared needed)")
+    parser.add_argument("--synthetic-handovers", type=int, default=0, metavar="N",
+                        help="also N synthetic hands per topology posed as the photos and handed over (default 0)"),
     parser.add_argument("--choose-prior", type=int, default=0, metavar="N",
                         help="also the sweep that chose the fixed prior weight, N synthetic hands per topology")
     args = parser.parse_args(argv)
-    if args.synthetic < 0 or args.choose_prior < 0:
-        parser.error("--synthetic and --choose-prior must be >= 0")
+    if args.synthetic < 0 or args.choose_prior < 0 or args.synthetic_handovers < 0:
+        parser.error("--synthetic, --synthetic-handovers and --choose-prior must be >= 0")
+    records, hands = [], {}
     try:
-        records, hands = load_hands(args)
+        if not args.no_photos:
+            records, hands = load_hands(args)
     except (SetupError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     started = time.perf_counter()
     classifier = GraspClassifier.load_default()
-    results: dict = {"shared": str(args.shared), "max_deviation": args.max_deviation}
+    hold_check = not args.no_hold_check
+    results: dict = {"shared": str(args.shared), "max_deviation": args.max_deviation, "hold_check": hold_check}
     if args.choose_prior:
         results["choose_prior"] = choose_prior(args.choose_prior, classifier)
     if args.synthetic:
@@ -314,7 +364,16 @@ def main(argv: list[str] | None = None) -> int:
             [f"synthetic hands (seed {SYNTHETIC_SEED}): classifier right on the hand / on the posed SVH",
              f"{_pct(h['hand_matches_label'])} / {_pct(h['posed_matches_label'])}"]])
         print_poses(f"synthetic hands (seed {SYNTHETIC_SEED})", h)
-    rows = photo_rows(records, hands, classifier, args.max_deviation)
+    if args.synthetic_handovers:
+        synthetic = synthetic_handover_rows(args.synthetic_handovers, classifier, np.random.default_rng(SYNTHETIC_SEED),
+                                            args.max_deviation, hold_check)
+        print(f"\nlearned handovers to synthetic hands (seed {SYNTHETIC_SEED}) posed as the photos:")
+        results["synthetic_handovers"] = {**pose_metrics(synthetic),
+                                          "handovers": run_handovers(synthetic, None, not args.no_shield)}
+        print_poses(f"synthetic hands handed over (seed {SYNTHETIC_SEED})", results["synthetic_handovers"])
+        print_handovers("handovers to the posed SVH, synthetic hands", results["synthetic_handovers"]["handovers"])
+        results["synthetic_handovers"]["per_hand"] = synthetic
+    rows = photo_rows(records, hands, classifier, args.max_deviation, hold_check)
     metrics = {"photos": len(rows), **pose_metrics(rows)}
     print_table("photos (found hands; residuals in mm against the per-finger scaled hand; '?' = uncertain)",
                 ["image", "label", "photo", "free SVH", "posed SVH", "pull", "scale", *TIP_NAMES, "ms"],
@@ -327,11 +386,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nlearned handovers to the posed SVH{'' if args.no_shield else ', behind the clearance shield'}:")
         metrics["handovers"] = run_handovers(rows, None if args.handovers < 0 else args.handovers,
                                              not args.no_shield)
-        ho = metrics["handovers"]
-        print_table("handovers to the posed SVH, recognised photos", ["measure", "value"], [
-            ["held (SUCCESS) / trials", f"{ho['held']} / {ho['trials']} ({_pct(ho['hold_rate'])})"],
-            ["statuses", " ".join(f"{k}: {n}" for k, n in ho["statuses"].items())],
-            ["wall time (s)", f"{ho['wall_time_s']:.0f}"]])
+        print_handovers("handovers to the posed SVH, recognised photos", metrics["handovers"])
     results.update(photos=metrics, per_photo=rows, wall_time_s=time.perf_counter() - started)
     write_text_atomic(args.out / "results.json", json.dumps(results, indent=1) + "\n")
     print(f"\nwrote {args.out / 'results.json'}")
@@ -341,7 +396,9 @@ def main(argv: list[str] | None = None) -> int:
           f"(recognised, posed); same topology {_pct(rec['same_topology'])} of recognised "
           f"({_pct(rec['free_same_topology'])} without the pull); "
           + (f"{ho['held']}/{ho['trials']} handovers held; " if ho else "handovers not run; ")
-          + f"{results['wall_time_s']:.0f} s")
+          + ("synthetic hands: {held}/{trials} handovers held; ".format(**results["synthetic_handovers"]["handovers"])
+             if "synthetic_handovers" in results else "")
+          + f"{'' if hold_check else 'no hold check; '}{results['wall_time_s']:.0f} s")
     return 0
 
 

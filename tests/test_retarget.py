@@ -114,17 +114,17 @@ def test_the_least_accepted_pull_is_used():
     template = kinematics.keypoints(target)
     seen: list[float] = []
 
-    def near_template(keypoints):  # accepts a posed hand within 1 cm of the template everywhere
+    def near_template(posed):  # accepts a posed hand within 1 cm of the template everywhere
         seen.append(1.0)
-        return np.linalg.norm(keypoints - template, axis=1).max() < 0.01
+        return np.linalg.norm(posed.keypoints - template, axis=1).max() < 0.01
 
     result = retarget_to_schunk_as(hand, "rp", near_template)
     assert result.accepted and 1 < len(seen) <= len(PRIOR_LADDER)
     assert result.prior_weight == PRIOR_LADDER[len(seen) - 1]
     assert np.linalg.norm(result.keypoints - template, axis=1).max() < 0.01
-    first = retarget_to_schunk_as(hand, "rp", lambda keypoints: True)
+    first = retarget_to_schunk_as(hand, "rp", lambda posed: True)
     assert first.accepted and first.prior_weight == 0.0
-    never = retarget_to_schunk_as(hand, "rp", lambda keypoints: False, prior_weights=(0.0, 10.0))
+    never = retarget_to_schunk_as(hand, "rp", lambda posed: False, prior_weights=(0.0, 10.0))
     assert never.accepted is False and never.prior_weight == 10.0
 
 
@@ -145,7 +145,7 @@ def test_a_bounded_posture_stays_near_the_waiting_posture():
     assert np.all(np.abs(bounded.q - WAITING_POSTURES["wt"]) <= 0.05 + 1e-6)
     free = retarget_to_schunk(hand)
     assert np.median(bounded.fingertip_residual_m) > np.median(free.fingertip_residual_m)
-    loose = retarget_to_schunk_as(hand, "wt", lambda keypoints: True, max_deviation=10.0)
+    loose = retarget_to_schunk_as(hand, "wt", lambda posed: True, max_deviation=10.0)
     np.testing.assert_allclose(loose.q, free.q, atol=1e-4)
 
 
@@ -158,9 +158,9 @@ def test_an_unknown_topology_or_a_negative_weight_is_a_value_error(kinematics):
     with pytest.raises(ValueError, match="max_deviation"):
         retarget_to_schunk(keypoints, None, max_deviation=0.1)
     with pytest.raises(ValueError, match="max_deviation"):
-        retarget_to_schunk_as(keypoints, "wc", lambda k: True, max_deviation=-0.1)
+        retarget_to_schunk_as(keypoints, "wc", lambda posed: True, max_deviation=-0.1)
     with pytest.raises(ValueError, match="empty"):
-        retarget_to_schunk_as(keypoints, "wc", lambda k: False, prior_weights=())
+        retarget_to_schunk_as(keypoints, "wc", lambda posed: False, prior_weights=())
 
 
 def test_one_nan_or_a_flat_palm_is_refused(kinematics):

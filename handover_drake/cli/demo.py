@@ -46,6 +46,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--photo", type=Path, metavar="PATH",
                         help="a photo of a real hand (MediaPipe, the [vision] extra) poses the receiver, and the "
                              "learned handover goes to that hand")
+    parser.add_argument("--no-hold-check", action="store_true",
+                        help="with --photo: pose the receiver only as far as the grasp classifier needs, without "
+                             "checking in a scripted handover that the posed hand holds the object")
     parser.add_argument("--test", action="store_true", help="fast mode: short closing and hold, for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser.parse_args(argv)
@@ -77,7 +80,8 @@ def _photo(args, policy, shield, timing) -> int:
         return fail("--photo runs the learned handover: leave out --scripted")
     try:
         summary = hand_over_to_photo(args.photo, policy, make_backend("mediapipe"), GraspRecognizer.load_default(),
-                                     args.out, shield, timing, args.scenario or SCRIPTED_SCENARIO)
+                                     args.out, shield, timing, args.scenario or SCRIPTED_SCENARIO,
+                                     hold_check=not args.no_hold_check)
     except PhotoRefused as refusal:
         return fail(str(refusal), EXIT_BAD_INPUT if refusal.bad_input else EXIT_NOTHING_SUCCEEDED)
     for note in summary["notes"]:

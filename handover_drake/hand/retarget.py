@@ -167,15 +167,15 @@ def _check_deviation(topology: str | None, max_deviation: float | None) -> None:
         raise ValueError(f"max_deviation must be >= 0 and comes with a topology, got {max_deviation} for {topology}")
 
 
-def retarget_to_schunk_as(keypoints_right, topology: str, accept: Callable[[np.ndarray], bool],
+def retarget_to_schunk_as(keypoints_right, topology: str, accept: Callable[[RetargetResult], bool],
                           prior_weights: Sequence[float] = PRIOR_LADDER,
                           max_deviation: float | None = None) -> RetargetResult:
     """The SVH posed like ``keypoints_right`` with the least pull towards ``topology``'s waiting
-    posture that makes ``accept(posed keypoints (21, 3))`` true: ``retarget_to_schunk`` with each
-    of ``prior_weights`` in turn (increasing), the first accepted result (``accepted`` True), or the
-    last weight's if none is (``accepted`` False). E.g. ``accept`` is "the grasp classifier reads
-    the posed SVH as ``topology``", so that the receiver presents the grasp the hand was
-    recognised as, as close to the hand as that allows. ``max_deviation``: as for
+    posture that makes ``accept(the posed SVH's RetargetResult)`` true: ``retarget_to_schunk`` with
+    each of ``prior_weights`` in turn (increasing), the first accepted result (``accepted`` True),
+    or the last weight's if none is (``accepted`` False). E.g. ``accept`` is "the grasp classifier
+    reads the posed SVH's keypoints as ``topology``", so that the receiver presents the grasp the
+    hand was recognised as, as close to the hand as that allows. ``max_deviation``: as for
     ``retarget_to_schunk``."""
     keypoints = _validated(keypoints_right)
     topology = get_topology(topology).code
@@ -188,7 +188,7 @@ def retarget_to_schunk_as(keypoints_right, topology: str, accept: Callable[[np.n
     aligned = _retargeter().align(keypoints)
     for weight in prior_weights:
         result = _retargeter().retarget(keypoints, topology, float(weight), max_deviation, aligned)
-        if accept(result.keypoints):
+        if accept(result):
             return replace(result, accepted=True)
     return replace(result, accepted=False)
 

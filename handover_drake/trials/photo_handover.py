@@ -5,7 +5,9 @@ grasp topology (``grasp.recognition``; an uncertain grasp gets no handover) -> t
 SVH posed like that hand as that grasp (``pose_receiver``: ``hand.retarget.retarget_to_schunk_as``,
 its 9 joints fitted to the keypoints with each finger scaled to the SVH's, pulled towards
 the topology's waiting posture only as far as the grasp classifier needs to read the posed
-hand as that topology) -> the learned handover to that hand in one Diagram
+hand as that topology, and, with the hold check, further until the posed hand holds the
+topology's object in a scripted handover: ``holds_in_scripted_handover``) -> the learned
+handover to that hand in one Diagram
 (``hand_over_to_posed_hand``, ``trials.policy_handover``: the station's own chain estimates
 the target from the posed hand's keypoints) -> the hand closes as the topology closes, from
 its own posture. Writes a Meshcat recording, a side-by-side PNG (the photo with its
@@ -17,6 +19,8 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import cv2
@@ -25,7 +29,8 @@ from pydrake.geometry import Meshcat
 
 from handover_drake.files import write_text_atomic
 from handover_drake.grasp.recognition import GraspRecognizer, recognize_image
-from handover_drake.hand.retarget import RetargetResult, retarget_to_schunk_as
+from handover_drake.grasp.target_refinement import approach_direction
+from handover_drake.hand.retarget import PRIOR_LADDER, RetargetResult, retarget_to_schunk_as
 from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER
 from handover_drake.hand.schunk_postures import template_postures
 from handover_drake.perception.detector import (
@@ -35,8 +40,15 @@ from handover_drake.perception.detector import (
 from handover_drake.perception.lifting import mirror_to_right_hand
 from handover_drake.station.builder import MakeHandoverStation
 from handover_drake.station.framing import HANDOVER_CAMERA, frame_meshcat, rgb_array, with_handover_camera, write_png
+from handover_drake.station.receiver_target import receiver_target
 from handover_drake.station.scenario import LoadScenario
+from handover_drake.trials.outcome import Status
 from handover_drake.trials.policy_handover import PolicyHandoverOutcome, run_policy_handover
+from handover_drake.trials.scripted_handover import TrialTiming, run_scripted_handover
+
+# The pulls at which ``pose_receiver`` checks that the posed hand holds: every third rung of
+# PRIOR_LADDER (a factor of 8 apart), from no pull to one that gives the waiting posture; fitted to nothing.
+HOLD_CHECK_PULLS: tuple[float, ...] = PRIOR_LADDER[::3]
 
 
 class PhotoRefused(Exception):
@@ -62,18 +74,77 @@ def side_by_side(left_rgb: np.ndarray, right_rgb: np.ndarray, height: int = 480)
     return np.concatenate([scaled(left_rgb), scaled(right_rgb)], axis=1)
 
 
-def pose_receiver(keypoints_right: np.ndarray, topology: str, classify,
-                  max_deviation: float | None = None) -> RetargetResult:
+@dataclass(frozen=True)
+class PosedReceiver:
+    """The receiver posed like a photo's hand (``pose_receiver``).
+
+    ``read``: the SVH with the least pull with which the classifier reads it as the topology
+    (``read.accepted`` False where even the strongest pull does not); ``posed``: the posture
+    handed over to: ``read``, or with a hold check the least pull of ``HOLD_CHECK_PULLS``
+    (from ``read``'s on) that is also read as the topology and holds, then the least of the
+    ``PRIOR_LADDER`` rungs between it and the rung below that does too (``posed.accepted``
+    False where none does: then the strongest pull's); ``hold_checks``: the scripted
+    handovers that took; ``holds``: whether ``posed`` held in its check (None: not checked).
+    """
+
+    read: RetargetResult
+    posed: RetargetResult
+    hold_checks: int = 0
+    holds: bool | None = None
+
+
+def holds_in_scripted_handover(posture: np.ndarray, topology: str, scenario_name: str = "hydroelastic",
+                               timing: TrialTiming | None = None) -> bool:
+    """Whether the SVH waiting in ``posture`` (9,) receives ``topology``'s object: the scripted
+    handover (``trials.scripted_handover``: a straight approach to the target estimated from
+    the hand's keypoints as that topology, ``station.receiver_target``'s "keypoints") brings it
+    within the tolerances of the target without touching the hand, and the hand, closing from
+    ``posture`` as the topology closes (``closed_posture_from``), holds it (status SUCCESS)."""
+    scenario = LoadScenario(scenario_name=scenario_name).replace(
+        topology=topology, schunk_posture=[float(q) for q in posture])
+    station = MakeHandoverStation(scenario)
+    X_WT = receiver_target(station, station.CreateDefaultContext(), topology, "keypoints")
+    outcome = run_scripted_handover(station, closed_posture_from(posture, topology), timing, X_WT=X_WT,
+                                    approach_from_T=approach_direction(scenario.object_name))
+    return outcome.status == Status.SUCCESS
+
+
+def pose_receiver(keypoints_right: np.ndarray, topology: str, classify, max_deviation: float | None = None,
+                  holds=None) -> PosedReceiver:
     """The SVH posed like the right hand ``keypoints_right`` (21, 3) as the grasp ``topology``:
     the least pull towards its waiting posture with which ``classify`` (``GraspClassifier.classify``
     or ``GraspRecognizer.classify``: (N, 21, 3) -> (codes, probabilities, uncertain)) reads the posed
-    hand as ``topology`` (``accepted`` False where even the strongest pull does not); with
+    hand as ``topology``; with ``holds`` (``posture (9,) -> bool``, e.g.
+    ``holds_in_scripted_handover`` for the topology) the pull is raised further along
+    ``HOLD_CHECK_PULLS`` until the posture also holds (``PosedReceiver``): the SVH's coupled
+    joints and its closing cannot receive the object in every human finger posture, and the
+    receiver then stays as close to the hand as a hand that can hold it allows. With
     ``max_deviation`` (rad) every joint within that of the waiting posture."""
-    def reads_as_topology(posed_keypoints: np.ndarray) -> bool:
-        codes, _, uncertain = classify(np.asarray(posed_keypoints)[None])
+    def reads_as_topology(posed: RetargetResult) -> bool:
+        codes, _, uncertain = classify(np.asarray(posed.keypoints)[None])
         return not bool(np.asarray(uncertain).reshape(-1)[0]) and str(np.asarray(codes).reshape(-1)[0]) == topology
 
-    return retarget_to_schunk_as(keypoints_right, topology, reads_as_topology, max_deviation=max_deviation)
+    read = retarget_to_schunk_as(keypoints_right, topology, reads_as_topology, max_deviation=max_deviation)
+    if holds is None or not read.accepted:
+        return PosedReceiver(read, read)
+    checks = 0
+
+    def reads_and_holds(posed: RetargetResult) -> bool:
+        nonlocal checks
+        if not reads_as_topology(posed):
+            return False
+        checks += 1
+        return bool(holds(posed.q))
+
+    pulls = (read.prior_weight, *(w for w in HOLD_CHECK_PULLS if w > read.prior_weight))
+    posed = retarget_to_schunk_as(keypoints_right, topology, reads_and_holds, pulls, max_deviation)
+    if posed.accepted and posed.prior_weight > read.prior_weight:  # the rungs of PRIOR_LADDER skipped below it
+        below = pulls[pulls.index(posed.prior_weight) - 1]
+        skipped = tuple(w for w in PRIOR_LADDER if below < w < posed.prior_weight)
+        finer = retarget_to_schunk_as(keypoints_right, topology, reads_and_holds, skipped, max_deviation) \
+            if skipped else None
+        posed = finer if finer is not None and finer.accepted else posed
+    return PosedReceiver(read, posed, checks, bool(posed.accepted))
 
 
 def hand_over_to_posed_hand(posture: np.ndarray, topology: str, policy, shield=None, timing=None,
@@ -105,8 +176,10 @@ def hand_over_to_posed_hand(posture: np.ndarray, topology: str, policy, shield=N
 
 
 def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBackend, recognizer: GraspRecognizer,
-                       out_dir: Path, shield=None, timing=None, scenario_name: str = "hydroelastic") -> dict:
-    """The handover to the hand in ``photo`` (module docstring); returns the summary (also in
+                       out_dir: Path, shield=None, timing=None, scenario_name: str = "hydroelastic",
+                       hold_check: bool = True) -> dict:
+    """The handover to the hand in ``photo`` (module docstring; ``hold_check`` False: the receiver
+    posed only as far as the classifier needs); returns the summary (also in
     ``out_dir/summary.json``); PhotoRefused where the photo gets no handover."""
     started = time.perf_counter()
     report, annotated = recognize_image(Path(photo), detector, recognizer)
@@ -121,10 +194,20 @@ def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBacken
         if result["handedness"] == "left" else []
     keypoints = mirror_to_right_hand(np.asarray(result["keypoints_camera"]), result["handedness"])
     topology = result["topology"]
-    posed = pose_receiver(keypoints, topology, recognizer.classify)
-    if not posed.accepted:
+    holds = partial(holds_in_scripted_handover, topology=topology, scenario_name=scenario_name,
+                    timing=timing) if hold_check else None
+    receiver = pose_receiver(keypoints, topology, recognizer.classify, holds=holds)
+    posed = receiver.posed
+    if not receiver.read.accepted:
         notes.append(f"the posed receiver does not read as {topology} to the grasp classifier even at its "
                      f"waiting posture's strongest pull")
+    elif receiver.holds is False:
+        notes.append(f"no posture of the pull ladder held {topology}'s object in the scripted check: the "
+                     f"receiver waits at the strongest pull's")
+    elif receiver.posed.prior_weight > receiver.read.prior_weight:
+        notes.append(f"the receiver is pulled towards {topology}'s waiting posture ({receiver.read.prior_weight:g} -> "
+                     f"{receiver.posed.prior_weight:g}) until it holds the object: the posture read as {topology} did "
+                     f"not hold it in the scripted check")
     outcome, meshcat, end_frame = hand_over_to_posed_hand(posed.q, topology, policy, shield, timing, scenario_name,
                                                           record=True)
     out_dir = Path(out_dir)
@@ -135,6 +218,8 @@ def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBacken
                "handedness": result["handedness"], "schunk_posture": [float(q) for q in posed.q],
                "fingertip_residual_mm": [1000 * float(r) for r in posed.fingertip_residual_m],
                "retarget_scale": float(posed.scale), "retarget_prior_weight": float(posed.prior_weight),
+               "retarget_prior_weight_read": float(receiver.read.prior_weight),
+               "hold_checks": receiver.hold_checks, "receiver_holds": receiver.holds,
                **outcome.as_dict(), "notes": notes,
                "recording": "handover.html", "picture": "photo_and_receiver.png",
                "wall_time_s": time.perf_counter() - started}
