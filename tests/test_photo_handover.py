@@ -20,6 +20,7 @@ from handover_drake.perception.detector import DetectionStatus, HandDetection, H
 from handover_drake.trials.outcome import Status
 from handover_drake.trials.photo_handover import (
     HOLD_CHECK_PULLS,
+    PhotoRefused,
     closed_posture_from,
     hand_over_to_photo,
     hand_over_to_posed_hand,
@@ -151,3 +152,25 @@ def test_a_photo_poses_a_receiver_that_holds_and_the_handover_goes_to_it(tmp_pat
     out = tmp_path / "out"
     assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))
     assert (out / "handover.html").stat().st_size > 0 and (out / "photo_and_receiver.png").stat().st_size > 0
+
+
+class _NoHandDetector(HandKeypointDetectorBackend):
+    def detect(self, rgb, depth=None, intrinsics=None):
+        return HandDetection.not_found(DetectionStatus.NO_HAND, "no hand found")
+
+
+def test_a_photo_without_a_hand_or_unreadable_is_refused_before_anything_is_written(tmp_path):
+    from handover_drake.grasp.recognition import GraspRecognizer
+
+    unreadable = tmp_path / "broken.jpg"
+    unreadable.write_text("not an image")
+    empty = tmp_path / "empty.png"
+    cv2.imwrite(str(empty), np.zeros((120, 160, 3), np.uint8))
+    out = tmp_path / "out"
+    recognizer = GraspRecognizer.load_default()
+    with pytest.raises(PhotoRefused, match="cannot read") as refused:
+        hand_over_to_photo(unreadable, None, _NoHandDetector(), recognizer, out)
+    assert refused.value.bad_input
+    with pytest.raises(PhotoRefused, match="no hand in") as refused:
+        hand_over_to_photo(empty, None, _NoHandDetector(), recognizer, out)
+    assert not refused.value.bad_input and not out.exists()

@@ -184,8 +184,10 @@ def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBacken
     started = time.perf_counter()
     report, annotated = recognize_image(Path(photo), detector, recognizer)
     result = report.result
+    if report.status == DetectionStatus.BAD_IMAGE.value:
+        raise PhotoRefused(f"cannot read {photo}: {result['error']}", bad_input=True)
     if not result["found"]:
-        raise PhotoRefused(f"no hand in {photo}: {result['error']}", bad_input=report.status == DetectionStatus.BAD_IMAGE.value)
+        raise PhotoRefused(f"no hand in {photo}: {result['error']}")
     if result["topology"] is None:
         top = max(result["probabilities"].items(), key=lambda item: item[1], default=("-", 0.0))
         raise PhotoRefused(f"the grasp in {photo} is uncertain (most likely {top[0]} at p = {top[1]:.2f}"
