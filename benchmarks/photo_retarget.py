@@ -314,6 +314,25 @@ def print_handovers(title: str, ho: dict) -> None:
         ["wall time (s)", f"{ho['wall_time_s']:.0f}"]])
 
 
+def photo_report(args, records, hands, classifier: GraspClassifier, hold_check: bool) -> dict:
+    """The photos' rows, their totals and (``--handovers``) their handovers, printed."""
+    rows = photo_rows(records, hands, classifier, args.max_deviation, hold_check)
+    metrics = {"photos": len(rows), **pose_metrics(rows), "handovers": None}
+    print_table("photos (found hands; residuals in mm against the per-finger scaled hand; '?' = uncertain)",
+                ["image", "label", "photo", "free SVH", "posed SVH", "pull", "scale", *TIP_NAMES, "ms"],
+                [[Path(r["image"]).name, r["label"], r["photo_topology"] + "?" * r["photo_uncertain"],
+                  r["free_topology"] + "?" * r["free_uncertain"], r["posed_topology"] + "?" * r["posed_uncertain"],
+                  f"{r['prior_weight']:g}", f"{r['scale']:.2f}", *[_mm(x) for x in r["fingertip_residual_m"]],
+                  f"{1e3 * r['seconds']:.0f}"] for r in rows if r["found"]])
+    print_poses(f"photos ({metrics['photos']}, {metrics['found']['hands']} hands found)", metrics)
+    if args.handovers:
+        print(f"\nlearned handovers to the posed SVH{'' if args.no_shield else ', behind the clearance shield'}:")
+        metrics["handovers"] = run_handovers(rows, None if args.handovers < 0 else args.handovers,
+                                             not args.no_shield)
+        print_handovers("handovers to the posed SVH, recognised photos", metrics["handovers"])
+    return {"photos": metrics, "per_photo": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_data_arguments(parser)
@@ -373,32 +392,26 @@ def main(argv: list[str] | None = None) -> int:
         print_poses(f"synthetic hands handed over (seed {SYNTHETIC_SEED})", results["synthetic_handovers"])
         print_handovers("handovers to the posed SVH, synthetic hands", results["synthetic_handovers"]["handovers"])
         results["synthetic_handovers"]["per_hand"] = synthetic
-    rows = photo_rows(records, hands, classifier, args.max_deviation, hold_check)
-    metrics = {"photos": len(rows), **pose_metrics(rows)}
-    print_table("photos (found hands; residuals in mm against the per-finger scaled hand; '?' = uncertain)",
-                ["image", "label", "photo", "free SVH", "posed SVH", "pull", "scale", *TIP_NAMES, "ms"],
-                [[Path(r["image"]).name, r["label"], r["photo_topology"] + "?" * r["photo_uncertain"],
-                  r["free_topology"] + "?" * r["free_uncertain"], r["posed_topology"] + "?" * r["posed_uncertain"],
-                  f"{r['prior_weight']:g}", f"{r['scale']:.2f}", *[_mm(x) for x in r["fingertip_residual_m"]],
-                  f"{1e3 * r['seconds']:.0f}"] for r in rows if r["found"]])
-    print_poses(f"photos ({metrics['photos']}, {metrics['found']['hands']} hands found)", metrics)
-    if args.handovers:
-        print(f"\nlearned handovers to the posed SVH{'' if args.no_shield else ', behind the clearance shield'}:")
-        metrics["handovers"] = run_handovers(rows, None if args.handovers < 0 else args.handovers,
-                                             not args.no_shield)
-        print_handovers("handovers to the posed SVH, recognised photos", metrics["handovers"])
-    results.update(photos=metrics, per_photo=rows, wall_time_s=time.perf_counter() - started)
+    if not args.no_photos:
+        results.update(photo_report(args, records, hands, classifier, hold_check))
+    results["wall_time_s"] = time.perf_counter() - started
     write_text_atomic(args.out / "results.json", json.dumps(results, indent=1) + "\n")
     print(f"\nwrote {args.out / 'results.json'}")
-    found, rec, ho = metrics["found"], metrics["recognised"], metrics.get("handovers")
-    print(f"photo_retarget: {found['hands']}/{len(rows)} hands found, {rec['hands']} recognised; fingertip residual "
-          f"(per-finger scaled) median {_mm(rec['posed']['median_m'])} mm, p90 {_mm(rec['posed']['p90_m'])} mm "
-          f"(recognised, posed); same topology {_pct(rec['same_topology'])} of recognised "
-          f"({_pct(rec['free_same_topology'])} without the pull); "
-          + (f"{ho['held']}/{ho['trials']} handovers held; " if ho else "handovers not run; ")
-          + ("synthetic hands: {held}/{trials} handovers held; ".format(**results["synthetic_handovers"]["handovers"])
-             if "synthetic_handovers" in results else "")
-          + f"{'' if hold_check else 'no hold check; '}{results['wall_time_s']:.0f} s")
+    summary = []
+    if "photos" in results:
+        found, rec, ho = (results["photos"][key] for key in ("found", "recognised", "handovers"))
+        summary.append(
+            f"{found['hands']}/{results['photos']['photos']} hands found, {rec['hands']} recognised; fingertip "
+            f"residual (per-finger scaled) median {_mm(rec['posed']['median_m'])} mm, p90 {_mm(rec['posed']['p90_m'])} mm "
+            f"(recognised, posed); same topology {_pct(rec['same_topology'])} of recognised "
+            f"({_pct(rec['free_same_topology'])} without the pull); "
+            + (f"{ho['held']}/{ho['trials']} handovers held" if ho else "handovers not run"))
+    if "synthetic_handovers" in results:
+        sh = results["synthetic_handovers"]
+        summary.append(f"synthetic hands: {sh['handovers']['held']}/{sh['handovers']['trials']} handovers held, "
+                       f"residual median {_mm(sh['recognised']['posed']['median_m'])} mm")
+    print(f"photo_retarget: {'; '.join(summary) or 'no photos'}; {'' if hold_check else 'no hold check; '}"
+          f"{results['wall_time_s']:.0f} s")
     return 0
 
 
