@@ -28,8 +28,11 @@ skip): the SVH's own keypoints at random postures, scaled by 1.3 and turned by a
 rotation, retargeted back (keypoint error, joint error); and synthetic human hands of a
 seed nothing was chosen on (``SYNTHETIC_SEED``; ``grasp.training.synthesis``, 2 mm
 observation noise), scored as the photos (posed as read, without the hold check); with
-``--synthetic-handovers`` N, N of them per topology (another draw of that seed) posed as the
-photos are and handed over as they are: the check that needs no photo. ``--choose-prior`` N: the sweep that chose
+``--synthetic-handovers`` N, N of them per topology (another draw of that seed, or of
+``--synthetic-seed``: ``TUNING_SEED`` reproduces the runs the hold check's criterion was chosen on)
+posed as the photos are and all handed over as they are. ``--no-photos``: only these checks,
+no ``../shared`` needed. The hold check runs while posing, so for every recognised photo
+whatever ``--handovers`` says (``--no-hold-check`` for a quick run). ``--choose-prior`` N: the sweep that chose
 ``tuning.TEMPLATE_PRIOR_WEIGHT`` (synthetic hands of ``TUNING_SEED``, N per
 topology; a fixed pull for every hand: residual and same-topology share per weight).
 Writes ``results.json`` into ``--out``; the last printed line is a one-line summary.
@@ -146,7 +149,7 @@ def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: 
            "hold_checks": 0 if receiver is None else receiver.hold_checks,
            "receiver_holds": None if receiver is None else receiver.holds,
            "read_fingertip_residual_m": read.fingertip_residual_m.tolist(),
-           "accepted": read.accepted, "scale": posed.scale, "q": posed.q.tolist(), "q_free": free.q.tolist(),
+           "read_accepted": read.accepted, "scale": posed.scale, "q": posed.q.tolist(), "q_free": free.q.tolist(),
            "fingertip_residual_m": posed.fingertip_residual_m.tolist(),
            "fingertip_residual_uniform_m": posed.fingertip_residual_uniform_m.tolist(),
            "free_fingertip_residual_m": free.fingertip_residual_m.tolist(),
@@ -177,7 +180,7 @@ def pose_metrics(rows: list[dict]) -> dict:
 
     return {"found": over(found), "recognised": {
         **over(recognised),
-        "reads_as_recognised": _share(bool(r["accepted"]) for r in recognised),
+        "reads_as_recognised": _share(bool(r["read_accepted"]) for r in recognised),
         "prior_weights": dict(sorted(Counter(f"{r['prior_weight']:g}" for r in recognised).items(),
                                      key=lambda kv: float(kv[0]))),
         "pulled_further_to_hold": sum(r["prior_weight"] > r["prior_weight_read"] for r in recognised),
@@ -294,13 +297,13 @@ def print_poses(title: str, m: dict) -> None:
          f"{_pct(r['free_same_topology'])} / {_pct(r['same_topology'])} of {r['hands']}"],
         ["same topology, all found: free / posed",
          f"{_pct(m['found']['free_same_topology'])} / {_pct(m['found']['same_topology'])} of {m['found']['hands']}"],
-        ["posed reads as the recognised grasp (not uncertain)", _pct(r["reads_as_recognised"])],
+        ["read as the recognised grasp (not uncertain) on the pull ladder", _pct(r["reads_as_recognised"])],
         ["pull used (weight: hands)", " ".join(f"{w}: {n}" for w, n in r["prior_weights"].items())],
-        ["pulled further to hold / no posture held / scripted hold checks",
-         f"{r['pulled_further_to_hold']} / {r['no_posture_holds']} / {r['hold_checks']}"],
+        *([["pulled further to hold / no posture held / scripted hold checks",
+            f"{r['pulled_further_to_hold']} / {r['no_posture_holds']} / {r['hold_checks']}"]] if r["hold_checks"] else []),
         ["free pose read as another grasp (hand -> SVH: n)",
          " ".join(f"{k}: {n}" for k, n in r["free_misreads"].items()) or "-"],
-        ["seconds per retarget, free median / posed median / max",
+        ["seconds per pose (hold checks included), free median / posed median / max",
          "-" if r["seconds_per_retarget"] is None else
          "{free_median:.3f} / {posed_median:.3f} / {posed_max:.3f}".format(**r["seconds_per_retarget"])],
     ])
@@ -319,7 +322,7 @@ def photo_report(args, records, hands, classifier: GraspClassifier, hold_check: 
     rows = photo_rows(records, hands, classifier, args.max_deviation, hold_check)
     metrics = {"photos": len(rows), **pose_metrics(rows), "handovers": None}
     print_table("photos (found hands; residuals in mm against the per-finger scaled hand; '?' = uncertain)",
-                ["image", "label", "photo", "free SVH", "posed SVH", "pull", "scale", *TIP_NAMES, "ms"],
+                ["image", "label", "photo", "free SVH", "posed SVH", "pull", "scale", *TIP_NAMES, "pose ms"],
                 [[Path(r["image"]).name, r["label"], r["photo_topology"] + "?" * r["photo_uncertain"],
                   r["free_topology"] + "?" * r["free_uncertain"], r["posed_topology"] + "?" * r["posed_uncertain"],
                   f"{r['prior_weight']:g}", f"{r['scale']:.2f}", *[_mm(x) for x in r["fingertip_residual_m"]],
@@ -352,7 +355,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-photos", action="store_true",
                         help="only the checks that need no photo (no ../shared needed)")
     parser.add_argument("--synthetic-handovers", type=int, default=0, metavar="N",
-                        help="also N synthetic hands per topology posed as the photos and handed over (default 0)"),
+                        help="also N synthetic hands per topology posed as the photos and handed over, all of them "
+                             "(default 0)")
+    parser.add_argument("--synthetic-seed", type=int, default=SYNTHETIC_SEED,
+                        help=f"the synthetic hands' seed (default {SYNTHETIC_SEED}, scored only; the hold check's "
+                             f"criterion was chosen on {TUNING_SEED})")
     parser.add_argument("--choose-prior", type=int, default=0, metavar="N",
                         help="also the sweep that chose the fixed prior weight, N synthetic hands per topology")
     args = parser.parse_args(argv)
@@ -368,7 +375,8 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     classifier = GraspClassifier.load_default()
     hold_check = not args.no_hold_check
-    results: dict = {"shared": str(args.shared), "max_deviation": args.max_deviation, "hold_check": hold_check}
+    results: dict = {"shared": None if args.no_photos else str(args.shared), "max_deviation": args.max_deviation,
+                     "hold_check": hold_check, "synthetic_seed": args.synthetic_seed}
     if args.choose_prior:
         results["choose_prior"] = choose_prior(args.choose_prior, classifier)
     if args.synthetic:
@@ -384,12 +392,12 @@ def main(argv: list[str] | None = None) -> int:
              f"{_pct(h['hand_matches_label'])} / {_pct(h['posed_matches_label'])}"]])
         print_poses(f"synthetic hands (seed {SYNTHETIC_SEED})", h)
     if args.synthetic_handovers:
-        synthetic = synthetic_handover_rows(args.synthetic_handovers, classifier, np.random.default_rng(SYNTHETIC_SEED),
-                                            args.max_deviation, hold_check)
-        print(f"\nlearned handovers to synthetic hands (seed {SYNTHETIC_SEED}) posed as the photos:")
+        synthetic = synthetic_handover_rows(args.synthetic_handovers, classifier,
+                                            np.random.default_rng(args.synthetic_seed), args.max_deviation, hold_check)
+        print(f"\nlearned handovers to synthetic hands (seed {args.synthetic_seed}) posed as the photos:")
         results["synthetic_handovers"] = {**pose_metrics(synthetic),
                                           "handovers": run_handovers(synthetic, None, not args.no_shield)}
-        print_poses(f"synthetic hands handed over (seed {SYNTHETIC_SEED})", results["synthetic_handovers"])
+        print_poses(f"synthetic hands handed over (seed {args.synthetic_seed})", results["synthetic_handovers"])
         print_handovers("handovers to the posed SVH, synthetic hands", results["synthetic_handovers"]["handovers"])
         results["synthetic_handovers"]["per_hand"] = synthetic
     if not args.no_photos:

@@ -50,3 +50,8 @@ def test_demo_rejects_an_unknown_topology(capsys):
     with pytest.raises(SystemExit) as exit_status:
         demo.main(["--test", "--topologies", "xx"])
     assert exit_status.value.code == 2 and "invalid choice: 'xx'" in capsys.readouterr().err
+
+
+def test_demo_refuses_the_hold_check_flag_without_a_photo(capsys):
+    assert demo.main(["--test", "--no-hold-check"]) == 2
+    assert "--no-hold-check is for --photo" in capsys.readouterr().err

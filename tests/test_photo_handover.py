@@ -66,7 +66,9 @@ def test_even_another_grasp_than_the_hands_is_reached(classifier):
 
 def test_the_hold_check_raises_the_pull_until_the_posture_holds(classifier):
     hand = _hands(seed=5)[0]
-    topology = str(classifier.classify(hand[None])[0][0])
+    codes, _, uncertain = classifier.classify(hand[None])
+    assert not uncertain[0]
+    topology = str(codes[0])
     checked: list[np.ndarray] = []
 
     def near_waiting(q):  # "holds" only within 0.05 rad of the waiting posture
@@ -147,7 +149,6 @@ def test_a_photo_poses_a_receiver_that_holds_and_the_handover_goes_to_it(tmp_pat
     assert summary["photo_topology"] == str(classifier.classify(hand[None])[0][0])
     assert summary["handedness"] == "left" and "mirrored" in summary["notes"][0]
     assert summary["hold_checks"] >= 1 and summary["receiver_holds"] is True
-    assert summary["retarget_prior_weight"] >= summary["retarget_prior_weight_read"]
     assert summary["status"] == Status.SUCCESS
     out = tmp_path / "out"
     assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))

@@ -56,6 +56,8 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    if args.no_hold_check and args.photo is None:
+        return fail("--no-hold-check is for --photo: the six topologies' receivers wait in their templates")
     policy = None if args.scripted else load_shipped_policy()
     shield = None if args.scripted or args.no_shield else ClearanceShield(margin=SHIELD_MARGIN)
     timing = TrialTiming(approach=2.0, settle=0.2, close=0.5, hold=1.0) if args.test else TrialTiming()

@@ -123,7 +123,7 @@ class RetargetResult:
     ``scale``: SVH finger length / hand finger length; ``topology`` and ``prior_weight``: the
     waiting posture the prior pulled towards and how hard (None and 0: no prior); ``cost``:
     the optimum's cost; ``success``: whether the solver reported success; ``accepted``:
-    ``retarget_to_schunk_as``'s check on the posed keypoints (None where none was made).
+    ``retarget_to_schunk_as``'s ``accept`` of this result (None where none was made).
     """
 
     q: np.ndarray

@@ -47,7 +47,8 @@ from handover_drake.trials.policy_handover import PolicyHandoverOutcome, run_pol
 from handover_drake.trials.scripted_handover import TrialTiming, run_scripted_handover
 
 # The pulls at which ``pose_receiver`` checks that the posed hand holds: every third rung of
-# PRIOR_LADDER (a factor of 8 apart), from no pull to one that gives the waiting posture; fitted to nothing.
+# PRIOR_LADDER (0, then 4 to 16384 a factor of 8 apart: from no pull to one that gives the waiting
+# posture); fitted to nothing.
 HOLD_CHECK_PULLS: tuple[float, ...] = PRIOR_LADDER[::3]
 
 
@@ -84,13 +85,20 @@ class PosedReceiver:
     (from ``read``'s on) that is also read as the topology and holds, then the least of the
     ``PRIOR_LADDER`` rungs between it and the rung below that does too (``posed.accepted``
     False where none does: then the strongest pull's); ``hold_checks``: the scripted
-    handovers that took; ``holds``: whether ``posed`` held in its check (None: not checked).
+    handovers that it took; ``holds``: whether ``posed`` held in its check (None: not checked,
+    also where the classifier never read the hand as the topology).
     """
 
     read: RetargetResult
     posed: RetargetResult
     hold_checks: int = 0
     holds: bool | None = None
+
+
+def _posed_scenario(posture: np.ndarray, topology: str, scenario_name: str):
+    """The named scenario with ``topology``'s object and the receiver waiting in ``posture`` (9,)."""
+    return LoadScenario(scenario_name=scenario_name).replace(topology=topology,
+                                                             schunk_posture=[float(q) for q in posture])
 
 
 def holds_in_scripted_handover(posture: np.ndarray, topology: str, scenario_name: str = "hydroelastic",
@@ -100,8 +108,7 @@ def holds_in_scripted_handover(posture: np.ndarray, topology: str, scenario_name
     the hand's keypoints as that topology, ``station.receiver_target``'s "keypoints") brings it
     within the tolerances of the target without touching the hand, and the hand, closing from
     ``posture`` as the topology closes (``closed_posture_from``), holds it (status SUCCESS)."""
-    scenario = LoadScenario(scenario_name=scenario_name).replace(
-        topology=topology, schunk_posture=[float(q) for q in posture])
+    scenario = _posed_scenario(posture, topology, scenario_name)
     station = MakeHandoverStation(scenario)
     X_WT = receiver_target(station, station.CreateDefaultContext(), topology, "keypoints")
     outcome = run_scripted_handover(station, closed_posture_from(posture, topology), timing, X_WT=X_WT,
@@ -118,7 +125,8 @@ def pose_receiver(keypoints_right: np.ndarray, topology: str, classify, max_devi
     ``holds_in_scripted_handover`` for the topology) the pull is raised further along
     ``HOLD_CHECK_PULLS`` until the posture also holds (``PosedReceiver``): the SVH's coupled
     joints and its closing cannot receive the object in every human finger posture, and the
-    receiver then stays as close to the hand as a hand that can hold it allows. With
+    receiver then stays as close to the hand as a hand that can hold it allows (no check where
+    even the strongest pull is not read as ``topology``: that posture is returned). With
     ``max_deviation`` (rad) every joint within that of the waiting posture."""
     def reads_as_topology(posed: RetargetResult) -> bool:
         codes, _, uncertain = classify(np.asarray(posed.keypoints)[None])
@@ -153,8 +161,7 @@ def hand_over_to_posed_hand(posture: np.ndarray, topology: str, policy, shield=N
     """The learned handover of ``topology``'s object to the SVH waiting in ``posture`` (9,),
     closing from it as the topology closes: (outcome, the Meshcat with the recording and the
     end frame of the handover camera, both None unless ``record``)."""
-    scenario = LoadScenario(scenario_name=scenario_name).replace(
-        topology=topology, schunk_posture=[float(q) for q in posture])
+    scenario = _posed_scenario(posture, topology, scenario_name)
     meshcat = None
     if record:
         scenario = with_handover_camera(scenario)
@@ -202,7 +209,7 @@ def hand_over_to_photo(photo: Path, policy, detector: HandKeypointDetectorBacken
     posed = receiver.posed
     if not receiver.read.accepted:
         notes.append(f"the posed receiver does not read as {topology} to the grasp classifier even at its "
-                     f"waiting posture's strongest pull")
+                     f"waiting posture's strongest pull (the receiver waits there; no hold check)")
     elif receiver.holds is False:
         notes.append(f"no posture of the pull ladder held {topology}'s object in the scripted check: the "
                      f"receiver waits at the strongest pull's")
