@@ -16,7 +16,8 @@ posed SVH as that topology ("read"), then, unless ``--no-hold-check``, the least
 a scripted handover (``holds_in_scripted_handover``); the receiver of ``demo --photo``;
 ``--max-deviation`` also keeps every joint within RAD of that waiting posture). Scored over the found hands
 and over the recognised ones: the fingertip residual (mm; against the hand with each finger
-scaled to the SVH's, and against the hand scaled as a whole), its median and 90th
+scaled to the SVH's, and against the hand scaled as a whole; also of the free pose fitted
+to the fingertips alone, the bound of what the SVH can copy), its median and 90th
 percentile over all fingertips, per finger; the posed SVH's topology (argmax) against the
 photo's, and how often the free pose reads as another grasp (which, as which); then, for
 each recognised photo (``--handovers`` N, the first N; default all, 0 to skip), the learned
@@ -131,6 +132,7 @@ def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: 
     start = time.perf_counter()
     free = retarget_to_schunk(keypoints)
     free_seconds = time.perf_counter() - start
+    tips_only = retarget_to_schunk(keypoints, fingertips_only=True)
     receiver = None
     if code is not None:
         holds = partial(holds_in_scripted_handover, topology=code) if hold_check else None
@@ -153,6 +155,7 @@ def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: 
            "fingertip_residual_m": posed.fingertip_residual_m.tolist(),
            "fingertip_residual_uniform_m": posed.fingertip_residual_uniform_m.tolist(),
            "free_fingertip_residual_m": free.fingertip_residual_m.tolist(),
+           "tips_only_fingertip_residual_m": tips_only.fingertip_residual_m.tolist(),
            "free_fingertip_residual_uniform_m": free.fingertip_residual_uniform_m.tolist(),
            "residual_per_keypoint_m": posed.residual_per_keypoint_m.tolist(),
            "seconds_free": free_seconds, "seconds": seconds}
@@ -171,6 +174,7 @@ def pose_metrics(rows: list[dict]) -> dict:
                 "read": _stats([r["read_fingertip_residual_m"] for r in rs]),
                 "posed_uniform": _stats([r["fingertip_residual_uniform_m"] for r in rs]),
                 "free": _stats([r["free_fingertip_residual_m"] for r in rs]),
+                "tips_only": _stats([r["tips_only_fingertip_residual_m"] for r in rs]),
                 "free_uniform": _stats([r["free_fingertip_residual_uniform_m"] for r in rs]),
                 "same_topology": _share(r["same_topology"] for r in rs),
                 "free_same_topology": _share(r["free_same_topology"] for r in rs),
@@ -283,7 +287,8 @@ def print_poses(title: str, m: dict) -> None:
         g = m[group]
         if not g["hands"]:
             continue
-        for key, name in (("free", "free"), ("read", "read as the grasp"), ("posed", "posed"),
+        for key, name in (("tips_only", "free, fingertips only (the SVH's bound)"), ("free", "free"),
+                          ("read", "read as the grasp"), ("posed", "posed"),
                           ("free_uniform", "free, uniform scale"),
                           ("posed_uniform", "posed, uniform scale")):
             s = g[key]

@@ -174,3 +174,12 @@ def test_one_nan_or_a_flat_palm_is_refused(kinematics):
     on_a_line[[0, 5, 9, 13, 17], 0] = [0.0, 0.01, 0.02, 0.03, 0.04]
     with pytest.raises(ValueError, match="degenerate"):
         retarget_to_schunk(on_a_line)
+
+
+def test_fitted_to_the_fingertips_alone_the_svh_copies_them_at_least_as_closely():
+    hand = _human_hand()
+    free = retarget_to_schunk(hand)
+    tips = retarget_to_schunk(hand, fingertips_only=True)
+    assert tips.fingertip_residual_m.mean() <= free.fingertip_residual_m.mean() + 1e-4
+    own = SchunkKinematics().keypoints(WAITING_POSTURES["rc"])
+    assert retarget_to_schunk(1.2 * own, fingertips_only=True).fingertip_residual_m.max() < 2e-3

@@ -142,7 +142,7 @@ class RetargetResult:
 
 
 def retarget_to_schunk(keypoints_right, topology: str | None = None, prior_weight: float = TEMPLATE_PRIOR_WEIGHT,
-                       max_deviation: float | None = None) -> RetargetResult:
+                       max_deviation: float | None = None, fingertips_only: bool = False) -> RetargetResult:
     """The SVH posture whose keypoints best match ``keypoints_right`` (21, 3), metres, any frame.
 
     ``keypoints_right`` is a right hand in the ``KEYPOINT_NAMES`` order (mirror a left
@@ -150,7 +150,10 @@ def retarget_to_schunk(keypoints_right, topology: str | None = None, prior_weigh
     with a code the posture is pulled towards that topology's waiting posture with
     ``prior_weight`` (per rad^2; 0 switches the pull off), and with ``max_deviation`` (rad)
     every actuated joint is kept within that of the waiting posture (a box constraint).
-    ValueError for any other shape, NaN or inf, a degenerate hand (zero finger length, or
+    ``fingertips_only``: the cost is the five fingertips' squared position errors alone (no
+    other keypoints, no bone directions), in the alignment too: the SVH's closest copy of the
+    fingertips, a bound on the fingertip residual that no weighting does better than (up to
+    the solver's local optima). ValueError for any other shape, NaN or inf, a degenerate hand (zero finger length, or
     palm points nearly on one line), an unknown topology, a negative weight or deviation, or
     a deviation without a topology.
     """
@@ -159,7 +162,8 @@ def retarget_to_schunk(keypoints_right, topology: str | None = None, prior_weigh
     if not prior_weight >= 0.0:
         raise ValueError(f"prior_weight must be >= 0, got {prior_weight}")
     _check_deviation(topology, max_deviation)
-    return _retargeter().retarget(_validated(keypoints_right), topology, float(prior_weight), max_deviation)
+    return _retargeter().retarget(_validated(keypoints_right), topology, float(prior_weight), max_deviation,
+                                  fingertips_only=fingertips_only)
 
 
 def _check_deviation(topology: str | None, max_deviation: float | None) -> None:
@@ -271,7 +275,7 @@ class _Retargeter:
         set_schunk_posture(self.plant, context, self.kinematics.model_instance, q_actuated)
         return self.plant.GetPositions(context)
 
-    def align(self, keypoints: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def align(self, keypoints: np.ndarray, fingertips_only: bool = False) -> tuple[float, np.ndarray, np.ndarray]:
         """(scale, the uniformly scaled hand on the SVH's palm, the per-finger scaled target), both
         (21, 3) in ``base_link``: the palm points' rigid fit, then ``ALIGNMENT_ROUNDS`` times the
         rotation re-fitted to the bones of the SVH posed (without a pull) to the last target."""
@@ -279,7 +283,8 @@ class _Retargeter:
         scaled = scale * keypoints
         R, t = _rigid_fit(scaled[list(PALM_POINTS)], self.palm)
         for _ in range(ALIGNMENT_ROUNDS):
-            q_full, _, _ = self._solve(scale_fingers_to(scaled @ R.T + t, self.rest), None, 0.0)
+            q_full, _, _ = self._solve(scale_fingers_to(scaled @ R.T + t, self.rest), None, 0.0,
+                                       fingertips_only=fingertips_only)
             posed = self.kinematics.keypoints(np.clip(q_full[self.actuated_index], SCHUNK_LOWER, SCHUNK_UPPER))
             R = _rotation_fit(_unit_bones(scaled), _unit_bones(posed))
             t = self.palm.mean(axis=0) - R @ scaled[list(PALM_POINTS)].mean(axis=0)
@@ -288,13 +293,14 @@ class _Retargeter:
 
     def retarget(self, keypoints: np.ndarray, topology: str | None, prior_weight: float,
                  max_deviation: float | None = None,
-                 aligned: tuple[float, np.ndarray, np.ndarray] | None = None) -> RetargetResult:
-        scale, uniform, target = aligned or self.align(keypoints)
+                 aligned: tuple[float, np.ndarray, np.ndarray] | None = None,
+                 fingertips_only: bool = False) -> RetargetResult:
+        scale, uniform, target = aligned or self.align(keypoints, fingertips_only)
         prior = None if topology is None or prior_weight == 0.0 else WAITING_POSTURES[topology]
         box = None if max_deviation is None else (
             np.maximum(WAITING_POSTURES[topology] - max_deviation, SCHUNK_LOWER),
             np.minimum(WAITING_POSTURES[topology] + max_deviation, SCHUNK_UPPER))
-        q_full, cost, success = self._solve(target, prior, prior_weight, box)
+        q_full, cost, success = self._solve(target, prior, prior_weight, box, fingertips_only)
         q = np.clip(q_full[self.actuated_index], SCHUNK_LOWER, SCHUNK_UPPER)
         posed = self.kinematics.keypoints(q)
         residual = np.linalg.norm(posed - target, axis=1)
@@ -305,14 +311,16 @@ class _Retargeter:
                               prior_weight=prior_weight if prior is not None else 0.0, cost=cost, success=success)
 
     def _solve(self, target: np.ndarray, prior: np.ndarray | None, prior_weight: float,
-               box: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, float, bool]:
+               box: tuple[np.ndarray, np.ndarray] | None = None,
+               fingertips_only: bool = False) -> tuple[np.ndarray, float, bool]:
         """The plant's positions (19,) of the lowest cost over the starts, the cost, the solver's success."""
         ik = InverseKinematics(self.plant, with_joint_limits=True)
         prog = ik.get_mutable_prog()
         AddMultibodyPlantConstraints(self.plant, ik.q(), prog, ik.context())
-        for k in _POSITION_POINTS:
-            ik.AddPositionCost(self.base, target[k], self.frames[k], np.zeros(3), _POSITION_WEIGHTS[k] * np.eye(3))
-        for parent, child in _FINGER_BONES:
+        for k in _TIPS if fingertips_only else _POSITION_POINTS:
+            weight = FINGER_POSITION_WEIGHT if fingertips_only else _POSITION_WEIGHTS[k]
+            ik.AddPositionCost(self.base, target[k], self.frames[k], np.zeros(3), weight * np.eye(3))
+        for parent, child in () if fingertips_only else _FINGER_BONES:
             weight = THUMB_DIRECTION_WEIGHT if child in FINGER_CHAINS["thumb"] else FINGER_DIRECTION_WEIGHT
             ik.AddAngleBetweenVectorsCost(self.base, target[child] - target[parent], self.frames[parent],
                                           np.array([1.0, 0.0, 0.0]), weight)
