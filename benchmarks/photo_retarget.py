@@ -14,8 +14,8 @@ least pull towards the topology's waiting posture with which the classifier read
 posed SVH as that topology ("read"), then, unless ``--no-hold-check``, the least pull of
 ``HOLD_CHECK_PULLS`` from there with which the posed SVH also holds the topology's object in
 a scripted handover (``holds_in_scripted_handover``); the receiver of ``demo --photo``;
-``--max-deviation`` also keeps every joint within RAD of that waiting posture). Scored over the found hands
-and over the recognised ones: the fingertip residual (mm; against the hand with each finger
+``--max-deviation`` also keeps every joint within RAD of that waiting posture). Scored over
+the found hands and over the recognised ones: the fingertip residual (mm; against the hand with each finger
 scaled to the SVH's, and against the hand scaled as a whole; also of the free pose fitted
 to the fingertips alone, the bound of what the SVH can copy), its median and 90th
 percentile over all fingertips, per finger; the posed SVH's topology (argmax) against the
@@ -30,10 +30,11 @@ rotation, retargeted back (keypoint error, joint error); and synthetic human han
 seed nothing was chosen on (``SYNTHETIC_SEED``; ``grasp.training.synthesis``, 2 mm
 observation noise), scored as the photos (posed as read, without the hold check); with
 ``--synthetic-handovers`` N, N of them per topology (another draw of that seed, or of
-``--synthetic-seed``: ``TUNING_SEED`` reproduces the runs the hold check's criterion was chosen on)
-posed as the photos are and all handed over as they are. ``--no-photos``: only these checks,
-no ``../shared`` needed. The hold check runs while posing, so for every recognised photo
-whatever ``--handovers`` says (``--no-hold-check`` for a quick run). ``--choose-prior`` N: the sweep that chose
+``--synthetic-seed``: ``TUNING_SEED`` reproduces the runs the hold check's criterion was
+chosen on) posed as the photos are and all handed over as they are. ``--no-photos``: only
+these checks, no ``../shared`` needed. The hold check runs while posing, so for every
+recognised photo whatever ``--handovers`` says (``--no-hold-check`` for a quick run).
+``--choose-prior`` N: the sweep that chose
 ``tuning.TEMPLATE_PRIOR_WEIGHT`` (synthetic hands of ``TUNING_SEED``, N per
 topology; a fixed pull for every hand: residual and same-topology share per weight).
 Writes ``results.json`` into ``--out``; the last printed line is a one-line summary.
@@ -132,7 +133,6 @@ def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: 
     start = time.perf_counter()
     free = retarget_to_schunk(keypoints)
     free_seconds = time.perf_counter() - start
-    tips_only = retarget_to_schunk(keypoints, fingertips_only=True)
     receiver = None
     if code is not None:
         holds = partial(holds_in_scripted_handover, topology=code) if hold_check else None
@@ -140,6 +140,7 @@ def pose_row(keypoints: np.ndarray, classifier: GraspClassifier, max_deviation: 
     posed = free if receiver is None else receiver.posed
     read = free if receiver is None else receiver.read
     seconds = time.perf_counter() - start
+    tips_only = retarget_to_schunk(keypoints, fingertips_only=True)
     _, p, unc = classifier.classify(np.array([free.keypoints, posed.keypoints]))
     photo_topology = TOPOLOGIES[int(probabilities[0].argmax())]
     row = {"photo_topology": photo_topology, "photo_uncertain": bool(uncertain[0]),
@@ -235,7 +236,8 @@ def synthetic_handover_rows(per_topology: int, classifier: GraspClassifier, rng:
     """``pose_row`` for synthetic human hands posed as the photos are (for ``run_handovers``)."""
     keypoints, labels = synthetic_hands(per_topology, rng)
     return [{"image": f"synthetic_{i}_{TOPOLOGIES[label]}", "label": TOPOLOGIES[label], "found": True,
-             **pose_row(k, classifier, max_deviation, hold_check)} for i, (k, label) in enumerate(zip(keypoints, labels))]
+             **pose_row(k, classifier, max_deviation, hold_check)}
+            for i, (k, label) in enumerate(zip(keypoints, labels))]
 
 
 def photo_rows(records, hands, classifier: GraspClassifier, max_deviation: float | None = None,
@@ -305,7 +307,8 @@ def print_poses(title: str, m: dict) -> None:
         ["read as the recognised grasp (not uncertain) on the pull ladder", _pct(r["reads_as_recognised"])],
         ["pull used (weight: hands)", " ".join(f"{w}: {n}" for w, n in r["prior_weights"].items())],
         *([["pulled further to hold / no posture held / scripted hold checks",
-            f"{r['pulled_further_to_hold']} / {r['no_posture_holds']} / {r['hold_checks']}"]] if r["hold_checks"] else []),
+            f"{r['pulled_further_to_hold']} / {r['no_posture_holds']} / {r['hold_checks']}"]]
+          if r["hold_checks"] else []),
         ["free pose read as another grasp (hand -> SVH: n)",
          " ".join(f"{k}: {n}" for k, n in r["free_misreads"].items()) or "-"],
         ["seconds per pose (hold checks included), free median / posed median / max",
@@ -415,7 +418,8 @@ def main(argv: list[str] | None = None) -> int:
         found, rec, ho = (results["photos"][key] for key in ("found", "recognised", "handovers"))
         summary.append(
             f"{found['hands']}/{results['photos']['photos']} hands found, {rec['hands']} recognised; fingertip "
-            f"residual (per-finger scaled) median {_mm(rec['posed']['median_m'])} mm, p90 {_mm(rec['posed']['p90_m'])} mm "
+            f"residual (per-finger scaled) median {_mm(rec['posed']['median_m'])} mm, "
+            f"p90 {_mm(rec['posed']['p90_m'])} mm "
             f"(recognised, posed); same topology {_pct(rec['same_topology'])} of recognised "
             f"({_pct(rec['free_same_topology'])} without the pull); "
             + (f"{ho['held']}/{ho['trials']} handovers held" if ho else "handovers not run"))

@@ -7,11 +7,9 @@ import pytest
 from PIL import Image
 
 from handover_drake.cli import demo
-from handover_drake.grasp.target_refinement import approach_direction
 from handover_drake.hand.schunk_postures import template_postures
 from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.station.builder import MakeHandoverStation
-from handover_drake.station.receiver_target import receiver_target
 from handover_drake.station.scenario import LoadScenario
 from handover_drake.trials.scripted_handover import TrialTiming, run_scripted_handover
 
@@ -21,9 +19,7 @@ pytestmark = pytest.mark.slow  # simulation-heavy, training or notebooks
 def test_receiver_hand_holds_the_object_for_one_second_after_release(code):
     station = MakeHandoverStation(LoadScenario(scenario_name="hydroelastic").replace(topology=code))
     outcome = run_scripted_handover(station, template_postures(code)[1],
-                                    TrialTiming(approach=2.0, settle=0.2, close=0.5, hold=1.0),
-                                    X_WT=receiver_target(station, station.CreateDefaultContext(), code, "keypoints"),
-                                    approach_from_T=approach_direction(station.scenario.object_name))
+                                    TrialTiming(approach=2.0, settle=0.2, close=0.5, hold=1.0))
     assert outcome.reached, outcome
     assert outcome.max_contacts_before_closing == 0, outcome
     assert outcome.held and outcome.hold_drift < 0.02, outcome

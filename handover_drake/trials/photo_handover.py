@@ -29,7 +29,6 @@ from pydrake.geometry import Meshcat
 
 from handover_drake.files import write_text_atomic
 from handover_drake.grasp.recognition import GraspRecognizer, recognize_image
-from handover_drake.grasp.target_refinement import approach_direction
 from handover_drake.hand.retarget import PRIOR_LADDER, RetargetResult, retarget_to_schunk_as
 from handover_drake.hand.schunk import SCHUNK_LOWER, SCHUNK_UPPER
 from handover_drake.hand.schunk_postures import template_postures
@@ -40,7 +39,6 @@ from handover_drake.perception.detector import (
 from handover_drake.perception.lifting import mirror_to_right_hand
 from handover_drake.station.builder import MakeHandoverStation
 from handover_drake.station.framing import HANDOVER_CAMERA, frame_meshcat, rgb_array, with_handover_camera, write_png
-from handover_drake.station.receiver_target import receiver_target
 from handover_drake.station.scenario import LoadScenario
 from handover_drake.trials.outcome import Status
 from handover_drake.trials.policy_handover import PolicyHandoverOutcome, run_policy_handover
@@ -108,11 +106,8 @@ def holds_in_scripted_handover(posture: np.ndarray, topology: str, scenario_name
     the hand's keypoints as that topology, ``station.receiver_target``'s "keypoints") brings it
     within the tolerances of the target without touching the hand, and the hand, closing from
     ``posture`` as the topology closes (``closed_posture_from``), holds it (status SUCCESS)."""
-    scenario = _posed_scenario(posture, topology, scenario_name)
-    station = MakeHandoverStation(scenario)
-    X_WT = receiver_target(station, station.CreateDefaultContext(), topology, "keypoints")
-    outcome = run_scripted_handover(station, closed_posture_from(posture, topology), timing, X_WT=X_WT,
-                                    approach_from_T=approach_direction(scenario.object_name))
+    station = MakeHandoverStation(_posed_scenario(posture, topology, scenario_name))
+    outcome = run_scripted_handover(station, closed_posture_from(posture, topology), timing)
     return outcome.status == Status.SUCCESS
 
 

@@ -23,9 +23,11 @@ from handover_drake.geometry import (
     pose_error,
     within_tolerances,
 )
+from handover_drake.grasp.target_refinement import approach_direction
 from handover_drake.station.builder import HandoverStation, schunk_waiting_positions
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
 from handover_drake.station.pose_trajectory_source import PoseTrajectorySource
+from handover_drake.station.receiver_target import receiver_target
 from handover_drake.trials.outcome import Status, classify
 from handover_drake.tuning import PRE_APPROACH_DISTANCE
 
@@ -76,11 +78,13 @@ def run_scripted_handover(station: HandoverStation, closed_posture: np.ndarray,
                           position_tolerance: float = POSITION_TOLERANCE,
                           orientation_tolerance: float = ORIENTATION_TOLERANCE,
                           X_WT: RigidTransform | None = None,
-                          approach_from_T=(1.0, 0.0, 0.0), observer=None) -> HandoverOutcome:
+                          approach_from_T=None, observer=None) -> HandoverOutcome:
     """Runs one scripted handover in ``station`` (a new Diagram wraps it) and returns its outcome.
 
-    ``X_WT`` defaults to the station's own target (estimated from the receiver's
-    keypoints). With ``meshcat`` the run is recorded there (the caller publishes it);
+    ``X_WT`` defaults to the target estimated from the receiver's keypoints as the
+    scenario's topology (``station.receiver_target``'s "keypoints"), ``approach_from_T``
+    (the unit direction in T the object comes from) to its object's
+    (``grasp.target_refinement.approach_direction``). With ``meshcat`` the run is recorded there (the caller publishes it);
     ``observer(station_context, final)`` sees the station's context every 0.05 s of the
     approach (final False) and at the end (True).
     """
@@ -91,7 +95,9 @@ def run_scripted_handover(station: HandoverStation, closed_posture: np.ndarray,
 
     probe_context = station.CreateDefaultContext()
     if X_WT is None:
-        X_WT = station.GetOutputPort("target.X_WT").Eval(probe_context)
+        X_WT = receiver_target(station, probe_context, scenario.topology, "keypoints")
+    if approach_from_T is None:
+        approach_from_T = approach_direction(scenario.object_name)
     X_WO_start = plant.EvalBodyPoseInWorld(plant.GetMyContextFromRoot(probe_context), handles.object_body)
 
     builder = DiagramBuilder()

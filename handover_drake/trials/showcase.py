@@ -23,7 +23,6 @@ from tqdm import tqdm
 
 from handover_drake.control.clearance_shield import ClearanceShield
 from handover_drake.files import write_bytes_atomic, write_text_atomic
-from handover_drake.grasp.target_refinement import approach_direction
 from handover_drake.hand.schunk_postures import template_postures
 from handover_drake.station.builder import MakeHandoverStation
 from handover_drake.station.framing import (
@@ -33,7 +32,6 @@ from handover_drake.station.framing import (
     save_rgb_png,
     with_handover_camera,
 )
-from handover_drake.station.receiver_target import receiver_target
 from handover_drake.station.scenario import LoadScenario
 from handover_drake.trials.policy_handover import run_policy_handover
 from handover_drake.trials.scripted_handover import TrialTiming, run_scripted_handover
@@ -87,10 +85,8 @@ def run_showcase(policy, topologies, out_dir: Path, scenario_name: str, shield: 
 
         trial_started = time.perf_counter()
         if policy is None:
-            outcome = run_scripted_handover(
-                station, template_postures(code)[1], timing, meshcat=meshcat,
-                X_WT=receiver_target(station, station.CreateDefaultContext(), code, "keypoints"),
-                approach_from_T=approach_direction(scenario.object_name), observer=observe)
+            outcome = run_scripted_handover(station, template_postures(code)[1], timing, meshcat=meshcat,
+                                            observer=observe)
         else:
             outcome = run_policy_handover(station, policy, template_postures(code)[1], shield, timing,
                                           meshcat=meshcat, observer=observe)
