@@ -510,11 +510,12 @@ def angle_regression_loso(records: list[GraspPhoto], hands: dict[str, Hand], mov
     return answers_predict_fn({image: (probabilities[image], bool(g)) for image, g in zip(real.images, gated)}, real)
 
 
-def risk_coverage(metrics: dict, target: float = OPERATING_ACCURACY) -> dict:
+def risk_coverage(metrics: dict, target: float = OPERATING_ACCURACY, min_share: float = 0.5) -> dict:
     """Accuracy of the answered sure grasp hands against the share answered (answering the most probable first,
     the hands the model calls uncertain never), and the operating point chosen leave-one-source-out: each source's
     hands answered when their top probability reaches the threshold that, on the other sources, gives the
-    highest accuracy among the thresholds answering at least half of them (``target`` the first that reaches it)."""
+    highest accuracy among the thresholds answering at least ``min_share`` of them (``target`` the first that
+    reaches it)."""
     rows = [r for r in metrics["per_photo"] if r["found"] and r["label"] != "none" and r["confidence"] in SURE]
     ranked = sorted((r for r in rows if not r["uncertain"]), key=lambda r: -r["top_p"])
     curve = [{"coverage": (k + 1) / len(rows), "accuracy": float(np.mean([r["correct"] for r in ranked[:k + 1]]))}
@@ -525,7 +526,7 @@ def risk_coverage(metrics: dict, target: float = OPERATING_ACCURACY) -> dict:
         best, best_t = -1.0, THRESHOLDS[0]
         for t in THRESHOLDS:
             taken = [r for r in others if not r["uncertain"] and r["top_p"] >= t]
-            if len(taken) < 0.5 * len(others) or not taken:
+            if len(taken) < min_share * len(others) or not taken:
                 break
             accuracy = float(np.mean([r["correct"] for r in taken]))
             if accuracy > best + 1e-12:

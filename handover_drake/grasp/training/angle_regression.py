@@ -122,18 +122,24 @@ def reproportion(keypoints: np.ndarray, factors: np.ndarray) -> np.ndarray:
     return out
 
 
-def fit_with_real(synthetic: SyntheticGrasps, real_keypoints: np.ndarray, real_labels: np.ndarray,
-                  factors: np.ndarray | None = None) -> AngleRegression:
-    """The regression on synthetic grasps (their human hands with the detector's proportions ``factors``) and
-    real grasp hands (labels: topology indices), each ``REAL_SHARE`` / the rest of the weight (all of it
-    synthetic without real hands)."""
+def training_set(synthetic: SyntheticGrasps, real_keypoints: np.ndarray, real_labels: np.ndarray,
+                 factors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(keypoints (N, 21, 3), topology indices (N,), weights (N,)) of synthetic grasps (their human hands with
+    the detector's proportions ``factors``) and real grasp hands (labels: topology indices), each
+    ``REAL_SHARE`` / the rest of the weight (all of it synthetic without real hands)."""
     synthetic = synthetic.with_proportions(factors)
     keypoints, labels = synthetic.keypoints, synthetic.labels
     n_real = len(real_labels)
     share = REAL_SHARE if n_real else 0.0
     weights = np.r_[np.full(len(labels), (1.0 - share) / len(labels)), np.full(n_real, share / max(n_real, 1))]
-    return fit_angle_regression(np.concatenate([keypoints, np.reshape(real_keypoints, (-1, 21, 3))]),
-                                np.r_[labels, real_labels], weights)
+    return (np.concatenate([keypoints, np.reshape(real_keypoints, (-1, 21, 3))]),
+            np.r_[labels, real_labels].astype(np.int64), weights)
+
+
+def fit_with_real(synthetic: SyntheticGrasps, real_keypoints: np.ndarray, real_labels: np.ndarray,
+                  factors: np.ndarray | None = None) -> AngleRegression:
+    """The regression on :func:`training_set`'s hands and weights."""
+    return fit_angle_regression(*training_set(synthetic, real_keypoints, real_labels, factors))
 
 
 def grasp_labels(real) -> tuple[np.ndarray, np.ndarray]:
