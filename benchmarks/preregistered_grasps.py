@@ -25,7 +25,8 @@ station's camera keeps ``paper``), and ms per hand on one thread; then what the 
 operating point's rule at a 25 % floor) and how far out of source the gate's score and the distance
 separate the ``none`` hands from the grasp hands (:func:`separation`). A setting is kept only if it
 raises one of the three targets' figures without lowering another (:func:`keeps`); the last line
-is the summary. ``--tiny``: the first photos (``real_grasps.TINY_PHOTOS``), few synthetic hands.
+is the summary. ``--tiny``: the first photos (``real_grasps.TINY_PHOTOS``; their keypoints read from, or added
+to, the full run's cache), few synthetic hands.
 """
 
 from __future__ import annotations
@@ -40,11 +41,11 @@ import numpy as np
 from angle_variants import FeatureLinear, linear_on, with_pose_angles
 from grasp_accuracy import PER_PERSON, PERSON_SEED
 from real_grasps import (
-    DEFAULT_SHARED,
-    TINY_PHOTOS,
     _pct,
+    add_data_arguments,
     angle_regression_loso,
     answers_predict_fn,
+    load_hands,
     plausibility_loso,
     print_table,
     risk_coverage,
@@ -53,7 +54,7 @@ from real_grasps import (
 )
 
 from handover_drake.grasp.gate import FEATURE_NAMES, gate_features
-from handover_drake.grasp.real_photos import SURE, SetupError, detect_keypoints, load_labels
+from handover_drake.grasp.real_photos import SURE, SetupError
 from handover_drake.grasp.training import angle_regression as ar
 from handover_drake.grasp.training.dataset import make_dataset
 from handover_drake.grasp.training.gate_training import leave_one_source_out_gate, synthetic_gate_hands
@@ -212,19 +213,10 @@ def keeps(candidate: dict, shipped: dict) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--shared", type=Path, default=DEFAULT_SHARED,
-                        help=f"folder holding real_grasps/ (default {DEFAULT_SHARED})")
-    parser.add_argument("--out", type=Path, default=Path("out/preregistered_grasps"), help="output folder")
-    parser.add_argument("--keypoints-cache", type=Path, default=None,
-                        help="MediaPipe's keypoints per photo (default <out>/keypoints.npz)")
-    parser.add_argument("--tiny", action="store_true", help=f"a smoke run of seconds (the first {TINY_PHOTOS} photos, "
-                        "few synthetic hands): checks that it runs, its figures mean nothing")
+    add_data_arguments(parser, out=Path("out/preregistered_grasps"))
     args = parser.parse_args(argv)
     try:
-        records = load_labels(args.shared)
-        if args.tiny:
-            records = records[:TINY_PHOTOS]
-        hands = detect_keypoints(records, args.keypoints_cache or args.out / "keypoints.npz")
+        records, hands = load_hands(args)
     except (SetupError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -17,7 +17,7 @@ scores an older model as is and prints the before/after table of the targets.
 ``--adapt-by-source``: each source as one "person": every grasp hand of a source with
 at least two is scored by the shipped model adapted (``GraspClassifier.adapt``) on the
 source's other grasp hands (leave one out within the source), against no adaptation. The keypoints are cached (``--keypoints-cache``, default
-``<out>/keypoints.npz``) and detected again only when the image list changes, so
+``<out>/keypoints.npz``, keyed by photo) and only photos the cache lacks are detected, so
 MediaPipe (the ``[vision]`` extra) is needed only then; scoring another classifier
 reuses them.
 
@@ -390,26 +390,31 @@ def loso_answers(records: list[GraspPhoto], hands: dict[str, Hand]) -> PredictFn
     return answers_predict_fn(leave_one_source_out(base, real, replay)["answers"], real)
 
 
-def add_data_arguments(parser: argparse.ArgumentParser, tiny: bool = True) -> None:
-    """--shared, --out, --keypoints-cache, --backend and (``tiny``) --tiny (shared with ``real_vs_synthetic.py``)."""
+def add_data_arguments(parser: argparse.ArgumentParser, tiny: bool = True, out: Path = Path("out/real_grasps")) -> None:
+    """--shared, --out (default ``out``), --keypoints-cache, --backend and (``tiny``) --tiny (shared with
+    ``real_vs_synthetic.py``, ``photo_retarget.py`` and ``preregistered_grasps.py``)."""
     parser.add_argument("--shared", type=Path, default=DEFAULT_SHARED,
                         help=f"folder holding real_grasps/ and real_hands/ (default {DEFAULT_SHARED})")
-    parser.add_argument("--out", type=Path, default=Path("out/real_grasps"), help="output folder")
+    parser.add_argument("--out", type=Path, default=out, help=f"output folder (default {out})")
     parser.add_argument("--keypoints-cache", type=Path, default=None,
-                        help="the backend's keypoints per photo (default <out>/keypoints.npz)")
+                        help="the backend's keypoints per photo, keyed by photo: only photos it lacks are detected and "
+                             "added (default <out>/keypoints.npz, --tiny too)")
     parser.add_argument("--backend", choices=PHOTO_BACKENDS, default=DEFAULT_PHOTO_BACKEND,
                         help=f"the hand keypoint backend (default {DEFAULT_PHOTO_BACKEND})")
     if tiny:
         parser.add_argument("--tiny", action="store_true", help=f"a smoke run of seconds (the first {TINY_PHOTOS} "
-                            "photos, into <out>/tiny): checks that it runs, its figures mean nothing")
+                            "photos, results into <out>/tiny): checks that it runs, its figures mean nothing")
 
 
 def load_hands(args: argparse.Namespace) -> tuple[list[GraspPhoto], dict[str, Hand]]:
-    """The labelled photos and their hands, for ``add_data_arguments``' arguments; SetupError if unavailable."""
+    """The labelled photos and their hands, for ``add_data_arguments``' arguments; SetupError if unavailable.
+    ``--tiny`` reads the full run's keypoints cache (``detect_keypoints`` adds to it, never drops a photo) and
+    moves ``args.out`` to ``<out>/tiny``."""
     records = load_labels(args.shared)
+    cache = args.keypoints_cache or args.out / "keypoints.npz"
     if getattr(args, "tiny", False):
         records, args.out = records[:TINY_PHOTOS], args.out / "tiny"
-    return records, detect_keypoints(records, args.keypoints_cache or args.out / "keypoints.npz", args.backend)
+    return records, detect_keypoints(records, cache, args.backend)
 
 
 def adapt_by_source(records: list[GraspPhoto], hands: dict[str, Hand]) -> dict:

@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         records, hands = load_hands(args)
-    except SetupError as exc:
+    except (SetupError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     found = [r for r in records if hands[r.image].found]

@@ -17,7 +17,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 BENCHMARKS = sorted(p.name for p in (REPO / "benchmarks").glob("*.py"))
 # the labelled photos of ../shared, seen by MediaPipe
-NEEDS_PHOTOS = {"real_grasps.py", "real_vs_synthetic.py", "preregistered_grasps.py"}
+NEEDS_PHOTOS = {"real_grasps.py", "real_vs_synthetic.py", "preregistered_grasps.py", "preregistration_evidence.py"}
 EXTRA_ARGS = {"policy_rest.py": ["shipped"]}
 SHARED = REPO.parent / "shared" / "real_grasps" / "labels.json"
 

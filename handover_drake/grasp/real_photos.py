@@ -4,8 +4,8 @@
 topologies and ``none``, ``alt``, ``confidence``, ``note``); ``detect_keypoints`` gives
 a keypoint backend's hand (``perception.backends``; MediaPipe by default) on each photo
 through the recogniser's own path (``grasp.recognition.recognize_image``, 60° field of
-view), cached in an .npz and detected again only when the image list or the backend
-changes, so MediaPipe (the ``[vision]`` extra) is needed only then. The photos stay
+view), cached in an .npz keyed by image: only photos the cache lacks are detected (and
+added to it), so MediaPipe (the ``[vision]`` extra) is needed only then. The photos stay
 outside the repository (their licences); nothing in the package needs them to install,
 run or be tested.
 """
@@ -90,36 +90,53 @@ def load_labels(shared: Path) -> list[GraspPhoto]:
 
 def detect_keypoints(records: list[GraspPhoto], cache: Path | None,
                      backend: str = DEFAULT_PHOTO_BACKEND) -> dict[str, Hand]:
-    """The keypoint ``backend``'s hand (``perception.backends``) on every photo, by ``image``; read
-    from ``cache`` when it holds exactly these images from that backend (a cache without a backend
-    name is MediaPipe's), otherwise detected (SetupError without the backend) and written to ``cache``."""
-    images = sorted(r.image for r in records)
-    if cache is not None and Path(cache).is_file():
-        with np.load(cache) as data:
-            cached_backend = str(data["backend"]) if "backend" in data.files else "mediapipe"
-            if (sorted(map(str, data["images"])) == images and _CACHE_KEYS <= set(data.files)
-                    and cached_backend == backend):
-                return {str(image): Hand(None if np.isnan(kp).any() else kp, str(side) or None, str(attempt) or None,
-                                         None if np.isnan(px).any() else px, None if np.isnan(sc) else float(sc),
-                                         tuple(map(int, size)))
-                        for image, kp, side, attempt, px, sc, size in zip(
-                            data["images"], data["keypoints"], data["handedness"], data["attempt"], data["pixels"],
-                            data["score"], data["image_size"])}
-    hands = _run_backend(records, backend)
-    if cache is not None:
-        nan = lambda shape: np.full(shape, np.nan)  # noqa: E731
-        write_atomic_with(cache, lambda tmp: np.savez_compressed(
-            tmp, images=np.array(list(hands)),
-            keypoints=np.array([h.keypoints_C if h.found else nan((21, 3)) for h in hands.values()]),
-            handedness=np.array([h.handedness or "" for h in hands.values()]),
-            attempt=np.array([h.attempt or "" for h in hands.values()]),
-            pixels=np.array([h.pixels if h.pixels is not None else nan((21, 2)) for h in hands.values()]),
-            score=np.array([np.nan if h.score is None else h.score for h in hands.values()]),
-            image_size=np.array([h.image_size or (0, 0) for h in hands.values()]), backend=np.array(backend)))
-    return hands
+    """The keypoint ``backend``'s hand (``perception.backends``) on every photo, by ``image`` in ``records``' order.
+
+    ``cache`` (an .npz keyed by image) is read for the photos it holds and only the others are detected
+    (SetupError without the backend) and added to it: the cache never loses a photo, so a run on a few photos
+    neither clobbers a full cache nor is served one that lacks its photos. ValueError when ``cache`` holds
+    another backend's keypoints (a cache without a backend name is MediaPipe's) or is not such a cache."""
+    cached = _read_cache(Path(cache), backend) if cache is not None and Path(cache).is_file() else {}
+    missing = [r for r in records if r.image not in cached]
+    if missing:
+        cached.update(_run_backend(missing, backend))
+        if cache is not None:
+            _write_cache(Path(cache), cached, backend)
+    return {r.image: cached[r.image] for r in records}
 
 
 _CACHE_KEYS = {"images", "keypoints", "handedness", "attempt", "pixels", "score", "image_size"}
+
+
+def _read_cache(cache: Path, backend: str) -> dict[str, Hand]:
+    """The hands ``cache`` holds, by image; ValueError unless it is a keypoints cache of ``backend``."""
+    with np.load(cache) as data:
+        cached_backend = str(data["backend"]) if "backend" in data.files else "mediapipe"
+        if not _CACHE_KEYS <= set(data.files):
+            raise ValueError(f"{cache} is not a keypoints cache (it lacks {sorted(_CACHE_KEYS - set(data.files))}); "
+                             f"remove it or name another cache file")
+        if cached_backend != backend:
+            raise ValueError(f"{cache} holds the {cached_backend} backend's keypoints, not {backend}'s; name another "
+                             f"cache file for {backend}")
+        return {str(image): Hand(None if np.isnan(kp).any() else kp, str(side) or None, str(attempt) or None,
+                                 None if np.isnan(px).any() else px, None if np.isnan(sc) else float(sc),
+                                 tuple(map(int, size)))
+                for image, kp, side, attempt, px, sc, size in zip(
+                    data["images"], data["keypoints"], data["handedness"], data["attempt"], data["pixels"],
+                    data["score"], data["image_size"])}
+
+
+def _write_cache(cache: Path, hands: dict[str, Hand], backend: str) -> None:
+    """``hands`` (by image) written atomically to ``cache``, which :func:`_read_cache` reads back."""
+    nan = lambda shape: np.full(shape, np.nan)  # noqa: E731
+    write_atomic_with(cache, lambda tmp: np.savez_compressed(
+        tmp, images=np.array(list(hands)),
+        keypoints=np.array([h.keypoints_C if h.found else nan((21, 3)) for h in hands.values()]),
+        handedness=np.array([h.handedness or "" for h in hands.values()]),
+        attempt=np.array([h.attempt or "" for h in hands.values()]),
+        pixels=np.array([h.pixels if h.pixels is not None else nan((21, 2)) for h in hands.values()]),
+        score=np.array([np.nan if h.score is None else h.score for h in hands.values()]),
+        image_size=np.array([h.image_size or (0, 0) for h in hands.values()]), backend=np.array(backend)))
 
 
 def _run_backend(records: list[GraspPhoto], backend: str) -> dict[str, Hand]:
