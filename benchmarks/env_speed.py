@@ -20,8 +20,10 @@ Prints a table; the last line is a one-line summary (the medians).
 env in one process (a DummyVecEnv of 1, as above) with the batched env
 (``HandoverDrakeBatched``, N slots, random actions, at least 3 episodes per slot: resets included): the single env of
 ``--old-tree`` (a checkout of older code, e.g. a git worktree, run in a subprocess with it
-on PYTHONPATH; default: this checkout), the batched env of this checkout. ``--tiny``: a
-few steps, to check that it runs (its figures mean nothing).
+on PYTHONPATH; default: this checkout), the batched env of this checkout, per wall second
+and per CPU second of its process (one thread: the rate that five engineers' processes on
+two shared cores disturb least). ``--tiny``: a few steps, to check that it runs (its figures
+mean nothing).
 """
 
 from __future__ import annotations
@@ -75,8 +77,9 @@ def steps_per_second(fidelity: str, env_kwargs: dict, processes: int, steps: int
         env.close()
 
 
-def batched_steps_per_second(slots: int, steps: int) -> float:
-    """Steps per wall second (all slots together) of the batched env of the default env config."""
+def batched_steps_per_second(slots: int, steps: int) -> tuple[float, float]:
+    """(steps per wall second, per CPU second of this process), all slots together, of the
+    batched env of the default env config."""
     from handover_drake.rl.env_config import HandoverEnvConfig
     from handover_drake.rl.envs.batched import make_batched_env
     from handover_drake.rl.envs.registration import MAX_EPISODE_STEPS
@@ -89,42 +92,50 @@ def batched_steps_per_second(slots: int, steps: int) -> float:
         env.reset()
         rng = np.random.default_rng(0)
         iterations = max(steps // slots, 3 * MAX_EPISODE_STEPS)  # at least 3 episodes per slot: resets included
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.process_time()
         for _ in range(iterations):
             env.step(rng.uniform(-1, 1, (slots, 6)).astype(np.float32))
-        return iterations * slots / (time.perf_counter() - started)
+        return (iterations * slots / (time.perf_counter() - started),
+                iterations * slots / (time.process_time() - cpu_started))
     finally:
         env.close()
 
 
-def single_in_tree(tree: str, steps: int) -> float:
-    """The kinematic single env's steps per second (1 process), this script run on ``tree``'s code."""
+def single_in_tree(tree: str, steps: int) -> tuple[float, float]:
+    """The kinematic single env's (steps per wall second, per CPU second) in 1 process, this
+    script run on ``tree``'s code."""
     environment = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()), OMP_NUM_THREADS="1")
     result = subprocess.run([sys.executable, __file__, "--single-only", "--steps", str(steps)], env=environment,
                             cwd=str(Path(tree).resolve()), capture_output=True, text=True, check=False)
     if result.returncode != 0:
         raise RuntimeError(f"single env in {tree} failed:\n{result.stderr[-2000:]}")
-    return float(result.stdout.split()[-1])
+    wall, cpu = result.stdout.split()[-2:]
+    return float(wall), float(cpu)
 
 
 def compare_batched(args) -> None:
     tree = args.old_tree or str(Path(__file__).resolve().parents[1])
     names = ["single (old)" if args.old_tree else "single"] + [f"batched N={n}" for n in args.batched]
-    rates = {name: [] for name in names}
+    rates = {name: [] for name in names}  # (wall, CPU) per turn
     for _ in range(args.repeats):
         rates[names[0]].append(single_in_tree(tree, args.steps))
         for n, name in zip(args.batched, names[1:]):
             rates[name].append(batched_steps_per_second(n, args.steps * 4))
-    base = float(np.median(rates[names[0]]))
-    print(f"single env from {tree}; one core (OMP_NUM_THREADS=1), {args.repeats} turn(s)")
-    print(f"{'env':<16} {'steps/s':>9} {'range':>13} {'x single':>9}")
+    median = {name: np.median(np.array(measured), axis=0) for name, measured in rates.items()}
+    base_wall, base_cpu = median[names[0]]
+    print(f"single env from {tree}; one core (OMP_NUM_THREADS=1), {args.repeats} turn(s); per CPU second: "
+          "of the process, which other processes on a shared machine disturb far less")
+    print(f"{'env':<16} {'steps/s':>9} {'range':>13} {'x single':>9} {'steps/CPU-s':>12} {'x single':>9}")
     for name, measured in rates.items():
-        median = float(np.median(measured))
-        print(f"{name:<16} {median:>9.0f} {f'{min(measured):.0f}-{max(measured):.0f}':>13} {median / base:>9.1f}")
-    best = max(names[1:], key=lambda name: np.median(rates[name]))
-    print(f"summary ({args.repeats} turn(s), medians): {names[0]} {base:.0f} steps/s, "
-          + ", ".join(f"{name} {np.median(rates[name]):.0f} ({np.median(rates[name]) / base:.1f}x)"
-                      for name in names[1:]) + f"; best {best}")
+        walls = [wall for wall, _ in measured]
+        wall, cpu = median[name]
+        print(f"{name:<16} {wall:>9.0f} {f'{min(walls):.0f}-{max(walls):.0f}':>13} {wall / base_wall:>9.1f} "
+              f"{cpu:>12.0f} {cpu / base_cpu:>9.1f}")
+    best = max(names[1:], key=lambda name: median[name][1])
+    print(f"summary ({args.repeats} turn(s), medians, wall / CPU): {names[0]} {base_wall:.0f} / {base_cpu:.0f} steps/s, "
+          + ", ".join(f"{name} {median[name][0]:.0f} / {median[name][1]:.0f} "
+                      f"({median[name][0] / base_wall:.1f}x / {median[name][1] / base_cpu:.1f}x)" for name in names[1:])
+          + f"; best {best}")
 
 
 def main() -> None:
@@ -148,7 +159,7 @@ def main() -> None:
     if args.repeats < 1:
         parser.error(f"--repeats must be >= 1, got {args.repeats}")
     if args.single_only:
-        print(steps_per_second("kinematic", {}, 1, args.steps)[0])
+        print(*steps_per_second("kinematic", {}, 1, args.steps))
         return
     if args.batched:
         if min(args.batched) < 1:

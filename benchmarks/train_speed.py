@@ -14,8 +14,9 @@ untimed rollout runs first). The dummy configurations run on ``--old-tree`` (a c
 older code, e.g. a git worktree, in a subprocess with it on PYTHONPATH; default: this
 checkout), the batched ones on this checkout; one BLAS/torch thread each. With
 ``--repeats N`` each configuration is measured N times (taking turns) and the table gives
-the median and the range. ``--tiny``: one timed rollout, to check that it runs (its
-figures mean nothing). Prints a table; the last line is a one-line summary (the medians).
+the median and the range, per wall second and per CPU second of the training process (one
+thread: the rate other processes on a shared machine disturb least). ``--tiny``: one timed
+rollout, to check that it runs (its figures mean nothing). Prints a table; the last line is a one-line summary (the medians).
 
 ``--wall default|pipeline`` compares instead the wall time of training from scratch,
 taking turns: ``default``, the default preset (``python -m handover_drake.train`` on
@@ -51,11 +52,13 @@ ROLLOUT = 1024  # steps per PPO update, as the default preset
 HERE = Path(__file__).resolve().parents[1]
 
 
-def steps_per_second(vec_env: str, envs: int, steps: int) -> float:
+def steps_per_second(vec_env: str, envs: int, steps: int) -> tuple[float, float]:
+    """(PPO.learn's env steps per wall second, per CPU second of this process)."""
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
 
     from handover_drake.rl.config import load_preset
+    from handover_drake.rl import training
     from handover_drake.rl.training import _new_model, make_vec_env
 
     torch.set_num_threads(1)
@@ -67,14 +70,17 @@ def steps_per_second(vec_env: str, envs: int, steps: int) -> float:
         with tempfile.TemporaryDirectory() as run_dir:
             model = _new_model(config, env, Path(run_dir))
             model.learn(total_timesteps=ROLLOUT)  # one untimed rollout and update
-            started = time.perf_counter()
+            if hasattr(training, "keep_built_objects"):  # as train does (older code: it did not)
+                training.keep_built_objects()
+            started, cpu_started = time.perf_counter(), time.process_time()
             model.learn(total_timesteps=steps, reset_num_timesteps=False)
-            return (model.num_timesteps - ROLLOUT) / (time.perf_counter() - started)
+            done = model.num_timesteps - ROLLOUT
+            return done / (time.perf_counter() - started), done / (time.process_time() - cpu_started)
     finally:
         env.close()
 
 
-def in_tree(tree: str, envs: int, steps: int) -> float:
+def in_tree(tree: str, envs: int, steps: int) -> tuple[float, float]:
     """``steps_per_second("dummy", envs, steps)`` with ``tree``'s code, in a subprocess."""
     environment = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()), OMP_NUM_THREADS="1")
     result = subprocess.run([sys.executable, __file__, "--dummy-only", str(envs), "--steps", str(steps)],
@@ -82,7 +88,8 @@ def in_tree(tree: str, envs: int, steps: int) -> float:
                             check=False)
     if result.returncode != 0:
         raise RuntimeError(f"training in {tree} failed:\n{result.stderr[-2000:]}")
-    return float(result.stdout.split()[-1])
+    wall, cpu = result.stdout.split()[-2:]
+    return float(wall), float(cpu)
 
 
 def _train(tree: Path, arguments: list[str]) -> tuple[float, str]:
@@ -182,7 +189,7 @@ def main() -> None:
         compare_walls(args)
         return
     if args.dummy_only:
-        print(steps_per_second("dummy", args.dummy_only, args.steps))
+        print(*steps_per_second("dummy", args.dummy_only, args.steps))
         return
     if any(n < 1 or ROLLOUT % n for n in args.envs + args.batched):
         parser.error(f"--envs, --batched: each a divisor of {ROLLOUT}, got {args.envs + args.batched}")
@@ -196,18 +203,21 @@ def main() -> None:
             else:  # at least 2 episodes per slot, so that the resets count as in the dummy envs
                 rate = steps_per_second(vec_env, envs, max(args.steps, -(-2 * 100 * envs // ROLLOUT) * ROLLOUT))
             rates[(vec_env, envs)].append(rate)
-    print(f"dummy envs from {tree}; one thread per process, {args.repeats} turn(s)")
-    print(f"{'vec env':>8} {'envs':>4} {'n_steps':>7} {'steps/s':>9} {'range':>11} {'min per 600k steps':>19}")
+    print(f"dummy envs from {tree}; one thread per process, {args.repeats} turn(s); per CPU second: of the "
+          "process, which other processes on a shared machine disturb far less")
+    print(f"{'vec env':>8} {'envs':>4} {'n_steps':>7} {'steps/s':>9} {'range':>11} {'steps/CPU-s':>12} "
+          f"{'min per 600k steps':>19}")
     medians = []
     for (vec_env, envs), measured in rates.items():
-        median = float(np.median(measured))
-        medians.append((vec_env, envs, median))
-        print(f"{vec_env:>8} {envs:>4} {ROLLOUT // envs:>7} {median:>9.0f} "
-              f"{f'{min(measured):.0f}-{max(measured):.0f}':>11} {600000 / median / 60:>19.1f}")
-    base = medians[0][2]
-    print(f"summary ({args.repeats} run(s), medians, PPO.learn steps/s): "
-          + ", ".join(f"{vec_env} {envs}: {rate:.0f} ({rate / base:.1f}x)" for vec_env, envs, rate in medians))
-
+        wall, cpu = np.median(np.array(measured), axis=0)
+        walls = [w for w, _ in measured]
+        medians.append((vec_env, envs, wall, cpu))
+        print(f"{vec_env:>8} {envs:>4} {ROLLOUT // envs:>7} {wall:>9.0f} {f'{min(walls):.0f}-{max(walls):.0f}':>11} "
+              f"{cpu:>12.0f} {600000 / wall / 60:>19.1f}")
+    base_wall, base_cpu = medians[0][2:]
+    print(f"summary ({args.repeats} run(s), medians, PPO.learn steps/s wall / CPU): "
+          + ", ".join(f"{vec_env} {envs}: {wall:.0f} / {cpu:.0f} ({wall / base_wall:.1f}x / {cpu / base_cpu:.1f}x)"
+                      for vec_env, envs, wall, cpu in medians))
 
 if __name__ == "__main__":
     main()

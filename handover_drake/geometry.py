@@ -37,6 +37,15 @@ def vector_length(v: np.ndarray) -> float:
     return math.sqrt(v.dot(v))
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The cross products (..., 3) of the vectors ``a`` and ``b`` (..., 3): ``np.cross``'s own
+    products and differences, component by component (the same bits), without its axis
+    handling, which is most of the cost on a few vectors."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def rotation_from_vector(rotation_vector: np.ndarray) -> RotationMatrix:
     """The rotation of the rotation vector (axis * angle, rad); identity below 1e-12 rad."""
     x, y, z = rotation_vector.tolist()

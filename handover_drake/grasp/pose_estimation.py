@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+from handover_drake.geometry import cross
 from handover_drake.grasp.preprocessing import palm_normal
 from handover_drake.grasp.validation import validate_keypoints
 from handover_drake.hand.keypoints import FINGERTIPS, KEYPOINT_INDEX, WRIST
@@ -41,14 +42,17 @@ def contact_point(keypoints: np.ndarray, topology_code: str | Topology) -> np.nd
 
 def object_position(keypoints, topology_code: str | Topology) -> np.ndarray:
     """p_m (3,) = 0.5 (p_t + p_c) of one hand."""
-    keypoints = _one_hand(keypoints)
+    return _midpoint(_one_hand(keypoints), topology_code)
+
+
+def _midpoint(keypoints: np.ndarray, topology_code: str | Topology) -> np.ndarray:
     return 0.5 * (keypoints[_THUMB_TIP] + contact_point(keypoints, topology_code))
 
 
 def estimate_object_pose(keypoints, topology: str | Topology) -> RigidTransform:
     """X_WT of the object for one hand's keypoints (21, 3) (or a 63-vector), metres, and a topology (code or record)."""
     keypoints = _one_hand(keypoints)
-    p_m = object_position(keypoints, topology)
+    p_m = _midpoint(keypoints, topology)
     start, end = get_topology(topology).axis_indices
     axis = keypoints[end] - keypoints[start]
     length = np.linalg.norm(axis)
@@ -60,7 +64,7 @@ def estimate_object_pose(keypoints, topology: str | Topology) -> RigidTransform:
         x = _orthogonal_unit(keypoints[KEYPOINT_INDEX["middle_mcp"]] - keypoints[WRIST], z)
     if x is None:
         raise ValueError("cannot complete the object frame: palm normal and distal direction are parallel to the axis")
-    y = np.cross(z, x)
+    y = cross(z, x)
     return RigidTransform(RotationMatrix(np.column_stack([x, y, z])), p_m)
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from handover_drake.geometry import cross
 from handover_drake.grasp.validation import validate_keypoints
 from handover_drake.hand import human_hand
 from handover_drake.hand.keypoints import BONES, KEYPOINT_INDEX, WRIST
@@ -44,7 +45,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def palm_normal(keypoints: np.ndarray) -> np.ndarray:
     """Unit palm normal(s) (..., 3) of keypoints (..., 21, 3): out of the palm of a right hand."""
     wrist = keypoints[..., WRIST, :]
-    return _unit(np.cross(keypoints[..., _INDEX_MCP, :] - wrist, keypoints[..., _LITTLE_MCP, :] - wrist))
+    return _unit(cross(keypoints[..., _INDEX_MCP, :] - wrist, keypoints[..., _LITTLE_MCP, :] - wrist))
 
 
 def palm_frame(keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,7 +54,7 @@ def palm_frame(keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     z = palm_normal(keypoints)
     forward = 0.5 * (keypoints[..., _INDEX_MCP, :] + keypoints[..., _LITTLE_MCP, :]) - wrist
     y = _unit(forward - np.sum(forward * z, axis=-1, keepdims=True) * z)
-    x = np.cross(y, z)
+    x = cross(y, z)
     return np.stack([x, y, z], axis=-1), wrist
 
 

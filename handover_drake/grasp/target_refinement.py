@@ -25,6 +25,7 @@ numbers live in ``handover_drake.tuning`` and the topologies' records, each with
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
@@ -64,8 +65,7 @@ DEFAULT_MAX_SHIFT = MAX_SHIFT
 LATERAL_STEP = 0.002  # m
 TILT_STEP = np.deg2rad(TILT_STEP_DEG)
 _POINTS_PER_BONE = 8
-_CHUNK = 512  # candidate shifts evaluated at once
-_CHUNK_POINTS = 16384  # shifted points a signed distance evaluates at once (a few arrays fit in L2)
+_BLOCK_CELL = 0.004  # m: the grid whose cells group the candidate shifts into blocks (_shift_blocks)
 _PRUNE_SLACK = 1e-9  # m: added to the pruning bound of _shifted_clearances, against rounding
 _THUMB_TIP = FINGERTIPS["thumb"]
 _BONE_PARENTS, _BONE_CHILDREN = (np.array(ends) for ends in zip(*BONES))
@@ -181,24 +181,54 @@ def hand_model(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM) -> tupl
             np.concatenate([np.full(len(points), radius) for points, radius in parts]))
 
 
-def _shifted_clearances(p_TP: np.ndarray, shifts: np.ndarray, radii: np.ndarray, sdf) -> np.ndarray:
+def _shifted_clearances(p_TP: np.ndarray, shifts: np.ndarray, radii: np.ndarray, sdf,
+                        blocks: _Blocks | None = None) -> np.ndarray:
     """The clearance (m) to the balls of ``radii`` (M,) around the hand points ``p_TP`` (M, 3,
     in T) of the object at T moved by each of ``shifts`` (K, 3, in T): (K,). The object
-    frame's points are p_TP - shift, evaluated a chunk of shifts at a time, on the points
-    that can be nearest: a signed distance changes by at most the shift's length, so a
-    point farther than 2 * the longest shift (plus ``_PRUNE_SLACK``) beyond the nearest
-    one at no shift is never the nearest (the same minimum, exactly, with fewer points)."""
-    unshifted = sdf(*p_TP.T) - radii
-    longest = float(np.sqrt(np.einsum("ij,ij->i", shifts, shifts).max())) if len(shifts) else 0.0
-    keep = unshifted <= unshifted.min() + 2.0 * longest + _PRUNE_SLACK
+    frame's points are p_TP - shift, evaluated only where they can be nearest: a signed
+    distance changes by at most the shift's change, so among the shifts of a block (all of them
+    about no shift, then ``blocks``, e.g. ``_shift_blocks``; None: all in one about their mean)
+    within a radius r of their centre c, a point
+    whose clearance at c is more than 2 r (plus ``_PRUNE_SLACK``) beyond the nearest point's
+    at c is never the nearest (the same minimum, exactly, with fewer points)."""
+    count = len(shifts)
+    if count == 0:
+        return np.empty(0)
+    unshifted = sdf(*p_TP.T) - radii  # first all the shifts as one block about no shift
+    keep = unshifted <= unshifted.min() + 2.0 * np.sqrt(np.einsum("ij,ij->i", shifts, shifts).max()) + _PRUNE_SLACK
     p_TP, radii = p_TP[keep], radii[keep]
-    clearances = np.empty(len(shifts))
-    chunk = max(_CHUNK_POINTS // len(p_TP), 1)
-    for start in range(0, len(shifts), chunk):
-        moves = shifts[start:start + chunk]
-        x, y, z = (p_TP[:, axis] - moves[:, axis, None] for axis in range(3))
-        clearances[start:start + chunk] = (sdf(x, y, z) - radii).min(axis=1)
+    if blocks is None:
+        centre = shifts.mean(axis=0)
+        offsets = shifts - centre
+        blocks = _Blocks(np.arange(count), np.zeros(1, dtype=int), centre[None],
+                         np.sqrt(np.einsum("ij,ij->i", offsets, offsets).max(keepdims=True)))
+    ordered = shifts[blocks.order]
+    centres = blocks.centres
+    at_centres = sdf(*(p_TP[:, axis] - centres[:, axis, None] for axis in range(3))) - radii  # (blocks, M)
+    keep = at_centres <= (at_centres.min(axis=1) + 2.0 * blocks.radii + _PRUNE_SLACK)[:, None]
+    kept_blocks, kept_points = np.nonzero(keep)  # block by block
+    per_block = np.bincount(kept_blocks, minlength=len(centres))
+    first = np.cumsum(per_block) - per_block  # each block's first entry in kept_points
+    block = np.repeat(np.arange(len(centres)), np.diff(np.append(blocks.starts, count)))  # each ordered shift's
+    per_shift = per_block[block]
+    segments = np.cumsum(per_shift) - per_shift  # each ordered shift's first pair
+    pairs = kept_points[np.repeat(first[block] - segments, per_shift) + np.arange(segments[-1] + per_shift[-1])]
+    values = sdf(*(p_TP[pairs, axis] - np.repeat(ordered[:, axis], per_shift) for axis in range(3))) - radii[pairs]
+    clearances = np.empty(count)
+    clearances[blocks.order] = np.minimum.reduceat(values, segments)
     return clearances
+
+
+@dataclass(frozen=True)
+class _Blocks:
+    """Shifts grouped for ``_shifted_clearances``: ``order`` (K,) the shifts block by block,
+    ``starts`` (B,) each block's first place in it, ``centres`` (B, 3) and ``radii`` (B,) the
+    smallest ball about the mean of each block's shifts holding them."""
+
+    order: np.ndarray
+    starts: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
 
 
 def _clearance(X_WO: RigidTransform, p_WP: np.ndarray, radii: np.ndarray, sdf) -> float:
@@ -232,6 +262,22 @@ def _shifts(u: tuple[float, float, float], max_shift: float, lateral_reach: floa
     return shifts
 
 
+@cache
+def _shift_blocks(u: tuple[float, float, float], max_shift: float, lateral_reach: float) -> _Blocks:
+    """``_shifts(u, max_shift, lateral_reach)`` in blocks: the shifts in each cell of a grid of ``_BLOCK_CELL``."""
+    shifts = _shifts(u, max_shift, lateral_reach)
+    cells = np.floor(shifts / _BLOCK_CELL).astype(int)
+    cells -= cells.min(axis=0)
+    key = (cells[:, 0] * (cells[:, 1].max() + 1) + cells[:, 1]) * (cells[:, 2].max() + 1) + cells[:, 2]
+    order = np.argsort(key, kind="stable")
+    starts = np.flatnonzero(np.diff(key[order], prepend=-1))
+    sizes = np.diff(np.append(starts, len(order)))
+    centres = np.add.reduceat(shifts[order], starts, axis=0) / sizes[:, None]
+    offsets = shifts[order] - np.repeat(centres, sizes, axis=0)
+    radii = np.sqrt(np.maximum.reduceat(np.einsum("ij,ij->i", offsets, offsets), starts))
+    return _Blocks(order, starts, centres, radii)
+
+
 def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str | Topology, margin: float = DEFAULT_MARGIN,
                      max_shift: float = DEFAULT_MAX_SHIFT, lateral_reach: float = LATERAL_REACH,
                      palm: PalmGeometry = DEFAULT_PALM) -> RigidTransform:
@@ -245,15 +291,10 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str | Topology, 
         return X_WT
     shifts = _shifts(tuple(approach_direction(object_name)), max_shift, lateral_reach)
     p_TP = X_WT.inverse().multiply(p_WP.T).T
-    best, best_clearance = shifts[0], -np.inf
-    for chunk in np.array_split(shifts, max(len(shifts) // _CHUNK, 1)):
-        clearances = _shifted_clearances(p_TP, chunk, radii, sdf)
-        clear = np.flatnonzero(clearances >= margin)
-        if clear.size:
-            return X_WT @ RigidTransform(chunk[clear[0]])
-        if clearances.max() > best_clearance:
-            best, best_clearance = chunk[clearances.argmax()], clearances.max()
-    return X_WT @ RigidTransform(best)
+    clearances = _shifted_clearances(p_TP, shifts, radii, sdf,
+                                     _shift_blocks(tuple(approach_direction(object_name)), max_shift, lateral_reach))
+    clear = np.flatnonzero(clearances >= margin)
+    return X_WT @ RigidTransform(shifts[clear[0]] if clear.size else shifts[clearances.argmax()])
 
 
 def palm_gap(X_WO: RigidTransform, keypoints, object_name: str, palm: PalmGeometry = DEFAULT_PALM) -> float:
@@ -282,12 +323,13 @@ def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str | Topology, gap:
     if now <= gap:
         return X_WT
     hand = hand_model(keypoints, palm)
-    shifts = _shifts(tuple(-approach_direction(object_name)), depth, lateral_reach)
+    forward = tuple(-approach_direction(object_name))
+    shifts, blocks = _shifts(forward, depth, lateral_reach), _shift_blocks(forward, depth, lateral_reach)
     normal = palm_normal(keypoints)
     best = None  # (seated pose, its gap in STEPs)
     for tilt in _tilts(max_tilt):
         X_WTilted = RigidTransform(RotationMatrix(AngleAxis(tilt, normal)) @ X_WT.rotation(), X_WT.translation())
-        seat = _nearest_seat(X_WTilted, hand, (palm_balls, palm_radii), sdf, shifts, gap, margin)
+        seat = _nearest_seat(X_WTilted, hand, (palm_balls, palm_radii), sdf, shifts, blocks, gap, margin)
         if seat is None:
             continue
         X_WS, seat_gap = seat
@@ -304,7 +346,7 @@ def _tilts(max_tilt: float) -> np.ndarray:
     return np.concatenate([[0.0], np.column_stack([steps, -steps]).ravel()])
 
 
-def _nearest_seat(X_WT: RigidTransform, hand, palm, sdf, shifts: np.ndarray, gap: float,
+def _nearest_seat(X_WT: RigidTransform, hand, palm, sdf, shifts: np.ndarray, blocks: _Blocks, gap: float,
                   margin: float) -> tuple[RigidTransform, float] | None:
     """(X_WT moved by the shift whose palm gap is the smallest not below ``gap`` and nearer
     than X_WT's, among those clearing ``hand`` (points, radii) by ``margin``; its gap), or
@@ -312,7 +354,7 @@ def _nearest_seat(X_WT: RigidTransform, hand, palm, sdf, shifts: np.ndarray, gap
     (p_WP, radii), (p_WPalm, palm_radii) = hand, palm
     X_TW = X_WT.inverse()
     p_TP, p_TPalm = X_TW.multiply(p_WP.T).T, X_TW.multiply(p_WPalm.T).T
-    gaps = _shifted_clearances(p_TPalm, shifts, palm_radii, sdf)
+    gaps = _shifted_clearances(p_TPalm, shifts, palm_radii, sdf, blocks)
     nearer = np.flatnonzero((gaps >= gap) & (gaps < gaps[0]))  # shifts[0] is no move
     levels = np.round(gaps[nearer] / STEP)
     for level in np.unique(levels):  # nearest the palm first; the hand's clearance only where needed

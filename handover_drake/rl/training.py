@@ -12,6 +12,7 @@ with ``init_from`` it starts from another run's policy. The run folder
 
 from __future__ import annotations
 
+import gc
 import shlex
 import sys
 import time
@@ -111,6 +112,7 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
                                        n_eval_episodes=config.n_eval_episodes, deterministic=True, verbose=0),
     ])
     remaining = config.total_timesteps - model.num_timesteps
+    keep_built_objects()
     started = time.perf_counter()
     try:
         if remaining > 0:
@@ -125,6 +127,14 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
         eval_env.close()
     print(f"trained {model.num_timesteps} steps in {time.perf_counter() - started:.1f} s -> {run_dir}")
     return run_dir / "model.zip"
+
+
+def keep_built_objects() -> None:
+    """Moves every object built so far (the stations, the envs, the model) out of the cyclic
+    garbage collector's view (``gc.freeze``): they live for the whole training, and the full
+    collections that the envs' per-step info dicts trigger would otherwise walk all of them
+    (a fifth of PPO's time on the batched env, benchmarks/train_speed.py)."""
+    gc.freeze()
 
 
 def _progress_bar():

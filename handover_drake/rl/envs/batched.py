@@ -249,8 +249,8 @@ class BatchedHandoverEnv(VecEnv):
         time_up = self._elapsed >= self.max_episode_steps
         truncated = solver_failure | time_up
         dones = terminated | truncated
-        for slot, info in enumerate(infos):
-            info["TimeLimit.truncated"] = bool(truncated[slot] and not terminated[slot])
+        for info, cut in zip(infos, (truncated & ~terminated).tolist()):
+            info["TimeLimit.truncated"] = cut
         ended = np.flatnonzero(dones)
         for slot in ended:
             info = infos[slot]
@@ -403,21 +403,21 @@ class BatchedHandoverEnv(VecEnv):
         rewards = (np.exp(-distance / weights.distance_scale)
                    + np.exp(-np.abs(r_TO) / weights.angle_scale).sum(axis=1) - weights.alpha * counts)
         observations = observation_of_relative_pose(p_TO, r_TO, distance)
-        infos = []
-        for k, slot in enumerate(slots):
-            status = _STATUSES[statuses[k]]
-            infos.append({
-                "distance": float(distance[k]),
-                "orientation_error": r_TO[k].copy(),
-                "contact_count": int(counts[k]),
-                "contacts_so_far": int(self._contacts_so_far[slot]),
-                "topology": self._topology[slot],
-                "reached": bool(self._reached[slot]),
-                "solver_failure": bool(solver_failure[k]),
-                "target_speed": 0.0,
-                "status": status,
-                "is_success": status == Status.SUCCESS,
-            })
+        topologies = [self._topology[slot] for slot in slots]
+        infos = [{
+            "distance": d,
+            "orientation_error": r,
+            "contact_count": c,
+            "contacts_so_far": so_far,
+            "topology": topology,
+            "reached": reached,
+            "solver_failure": failed,
+            "target_speed": 0.0,
+            "status": _STATUSES[status],
+            "is_success": status == _SUCCESS,
+        } for d, r, c, so_far, topology, reached, failed, status in zip(
+            distance.tolist(), r_TO, counts.tolist(), self._contacts_so_far[slots].tolist(), topologies,
+            self._reached[slots].tolist(), solver_failure.tolist(), statuses.tolist())]
         return observations, rewards.astype(np.float32), infos, statuses
 
 
