@@ -65,6 +65,8 @@ DEFAULT_MAX_SHIFT = MAX_SHIFT
 LATERAL_STEP = 0.002  # m
 TILT_STEP = np.deg2rad(TILT_STEP_DEG)
 _POINTS_PER_BONE = 8
+_CHUNK = 512  # candidate shifts evaluated at once
+_CHUNK_POINTS = 16384  # shifted points a signed distance evaluates at once (a few arrays fit in L2)
 _BLOCK_CELL = 0.004  # m: the grid whose cells group the candidate shifts into blocks (_shift_blocks)
 _PRUNE_SLACK = 1e-9  # m: added to the pruning bound of _shifted_clearances, against rounding
 _THUMB_TIP = FINGERTIPS["thumb"]
@@ -181,29 +183,40 @@ def hand_model(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM) -> tupl
             np.concatenate([np.full(len(points), radius) for points, radius in parts]))
 
 
-def _shifted_clearances(p_TP: np.ndarray, shifts: np.ndarray, radii: np.ndarray, sdf,
-                        blocks: _Blocks | None = None) -> np.ndarray:
+def _shifted_clearances(p_TP: np.ndarray, shifts: np.ndarray, radii: np.ndarray, sdf) -> np.ndarray:
     """The clearance (m) to the balls of ``radii`` (M,) around the hand points ``p_TP`` (M, 3,
     in T) of the object at T moved by each of ``shifts`` (K, 3, in T): (K,). The object
-    frame's points are p_TP - shift, evaluated only where they can be nearest: a signed
-    distance changes by at most the shift's change, so among the shifts of a block (all of them
-    about no shift, then ``blocks``, e.g. ``_shift_blocks``; None: all in one about their mean)
-    within a radius r of their centre c, a point
-    whose clearance at c is more than 2 r (plus ``_PRUNE_SLACK``) beyond the nearest point's
-    at c is never the nearest (the same minimum, exactly, with fewer points)."""
+    frame's points are p_TP - shift, evaluated a chunk of shifts at a time, on the points
+    that can be nearest: a signed distance changes by at most the shift's length, so a
+    point farther than 2 * the longest shift (plus ``_PRUNE_SLACK``) beyond the nearest
+    one at no shift is never the nearest (the same minimum, exactly, with fewer points)."""
+    p_TP, radii = _nearest_candidates(p_TP, radii, sdf, shifts)
+    clearances = np.empty(len(shifts))
+    chunk = max(_CHUNK_POINTS // len(p_TP), 1)
+    for start in range(0, len(shifts), chunk):
+        moves = shifts[start:start + chunk]
+        x, y, z = (p_TP[:, axis] - moves[:, axis, None] for axis in range(3))
+        clearances[start:start + chunk] = (sdf(x, y, z) - radii).min(axis=1)
+    return clearances
+
+
+def _nearest_candidates(p_TP: np.ndarray, radii: np.ndarray, sdf, shifts: np.ndarray):
+    """(points, radii): those of ``p_TP``, ``radii`` that can be the nearest to the object
+    moved by any of ``shifts`` (``_shifted_clearances``' bound)."""
+    unshifted = sdf(*p_TP.T) - radii
+    longest = float(np.sqrt(np.einsum("ij,ij->i", shifts, shifts).max())) if len(shifts) else 0.0
+    keep = unshifted <= unshifted.min() + 2.0 * longest + _PRUNE_SLACK
+    return p_TP[keep], radii[keep]
+
+
+def _blocked_clearances(p_TP: np.ndarray, shifts: np.ndarray, radii: np.ndarray, sdf, blocks: _Blocks) -> np.ndarray:
+    """``_shifted_clearances`` of every one of ``shifts`` at once, for many shifts: its bound
+    first about no shift, then block by block (``blocks``, ``_shift_blocks``: for a block
+    whose shifts lie within r of their centre c, the points within 2 r of the nearest at c),
+    each shift evaluated on its block's points only (the same minima, exactly)."""
     count = len(shifts)
-    if count == 0:
-        return np.empty(0)
-    unshifted = sdf(*p_TP.T) - radii  # first all the shifts as one block about no shift
-    keep = unshifted <= unshifted.min() + 2.0 * np.sqrt(np.einsum("ij,ij->i", shifts, shifts).max()) + _PRUNE_SLACK
-    p_TP, radii = p_TP[keep], radii[keep]
-    if blocks is None:
-        centre = shifts.mean(axis=0)
-        offsets = shifts - centre
-        blocks = _Blocks(np.arange(count), np.zeros(1, dtype=int), centre[None],
-                         np.sqrt(np.einsum("ij,ij->i", offsets, offsets).max(keepdims=True)))
-    ordered = shifts[blocks.order]
-    centres = blocks.centres
+    p_TP, radii = _nearest_candidates(p_TP, radii, sdf, shifts)
+    ordered, centres = shifts[blocks.order], blocks.centres
     at_centres = sdf(*(p_TP[:, axis] - centres[:, axis, None] for axis in range(3))) - radii  # (blocks, M)
     keep = at_centres <= (at_centres.min(axis=1) + 2.0 * blocks.radii + _PRUNE_SLACK)[:, None]
     kept_blocks, kept_points = np.nonzero(keep)  # block by block
@@ -291,10 +304,15 @@ def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str | Topology, 
         return X_WT
     shifts = _shifts(tuple(approach_direction(object_name)), max_shift, lateral_reach)
     p_TP = X_WT.inverse().multiply(p_WP.T).T
-    clearances = _shifted_clearances(p_TP, shifts, radii, sdf,
-                                     _shift_blocks(tuple(approach_direction(object_name)), max_shift, lateral_reach))
-    clear = np.flatnonzero(clearances >= margin)
-    return X_WT @ RigidTransform(shifts[clear[0]] if clear.size else shifts[clearances.argmax()])
+    best, best_clearance = shifts[0], -np.inf
+    for chunk in np.array_split(shifts, max(len(shifts) // _CHUNK, 1)):
+        clearances = _shifted_clearances(p_TP, chunk, radii, sdf)
+        clear = np.flatnonzero(clearances >= margin)
+        if clear.size:
+            return X_WT @ RigidTransform(chunk[clear[0]])
+        if clearances.max() > best_clearance:
+            best, best_clearance = chunk[clearances.argmax()], clearances.max()
+    return X_WT @ RigidTransform(best)
 
 
 def palm_gap(X_WO: RigidTransform, keypoints, object_name: str, palm: PalmGeometry = DEFAULT_PALM) -> float:
@@ -354,7 +372,7 @@ def _nearest_seat(X_WT: RigidTransform, hand, palm, sdf, shifts: np.ndarray, blo
     (p_WP, radii), (p_WPalm, palm_radii) = hand, palm
     X_TW = X_WT.inverse()
     p_TP, p_TPalm = X_TW.multiply(p_WP.T).T, X_TW.multiply(p_WPalm.T).T
-    gaps = _shifted_clearances(p_TPalm, shifts, palm_radii, sdf, blocks)
+    gaps = _blocked_clearances(p_TPalm, shifts, palm_radii, sdf, blocks)
     nearer = np.flatnonzero((gaps >= gap) & (gaps < gaps[0]))  # shifts[0] is no move
     levels = np.round(gaps[nearer] / STEP)
     for level in np.unique(levels):  # nearest the palm first; the hand's clearance only where needed

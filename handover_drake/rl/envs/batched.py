@@ -185,7 +185,7 @@ class BatchedHandoverEnv(VecEnv):
         for k, (slot, seed) in enumerate(zip(slots, seeds)):
             if seed is not None or self._rngs[slot] is None:
                 self._rngs[slot] = seeding.np_random(seed)[0]
-            env.start_episode(self._rngs[slot])
+            counts[k] = env.start_episode(self._rngs[slot])
             backend, topology = env.backend, env.episode.topology
             if topology not in self._geometries:
                 self._topology_setup(topology, backend)
@@ -206,7 +206,6 @@ class BatchedHandoverEnv(VecEnv):
             self._receiver_enclosing[0][slot], self._receiver_enclosing[1][slot] = _enclosing_sphere(
                 centres, geometries.receiver_radii)
             self._held_reach[slot] = geometries.held_reach
-            counts[k] = backend.contact_count()
         self.R_WD[slots], self.p_WD[slots] = self.R_WO[slots], self.p_WO[slots]
         self._J[slots] = self._chain.frame_pose_and_jacobian(self._chain.body_poses(self.q[slots]), self._held_body,
                                                              self._R_BF[slots], self._p_BF[slots])[2]

@@ -161,17 +161,20 @@ class HandoverEnv(gym.Env):
         observation, info, _ = self._evaluate(solver_failure=False)
         return observation, info
 
-    def start_episode(self, rng) -> None:
+    def start_episode(self, rng) -> int:
         """Draws an episode from ``rng`` into ``episode`` and poses its ``backend`` at the
         start (a start touching the hand, or a receiver without room, redrawn: module
-        docstring); ``reset`` and the batched env (``rl.envs.batched``) start episodes so."""
+        docstring); returns the start's contact count (0 unless every draw touched).
+        ``reset`` and the batched env (``rl.envs.batched``) start episodes so."""
         for _ in range(START_ATTEMPTS):
             self.episode = sample_episode(rng, self.topologies, self.config.start_noise,
                                           self.config.near_start_fraction, self._scenario.receiver)
             self.backend = self.backend_for(self.episode.topology)
             self.backend.reset(self.episode, self.config.target_source)
-            if self.backend.contact_count() == 0 and self._receiver_has_room():
+            count = self.backend.contact_count()
+            if count == 0 and self._receiver_has_room():
                 break
+        return count
 
     def close_and_hold(self, timing: TrialTiming | None = None) -> Hold | None:
         """The closing check (``trials.closing``) of this episode's receiver from where the
