@@ -33,6 +33,7 @@ command ``--test`` (a smoke run of a few minutes).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
 import re
@@ -57,8 +58,8 @@ def steps_per_second(vec_env: str, envs: int, steps: int) -> tuple[float, float]
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from handover_drake.rl.config import load_preset
     from handover_drake.rl import training
+    from handover_drake.rl.config import load_preset
     from handover_drake.rl.training import _new_model, make_vec_env
 
     torch.set_num_threads(1)
@@ -70,10 +71,11 @@ def steps_per_second(vec_env: str, envs: int, steps: int) -> tuple[float, float]
         with tempfile.TemporaryDirectory() as run_dir:
             model = _new_model(config, env, Path(run_dir))
             model.learn(total_timesteps=ROLLOUT)  # one untimed rollout and update
-            if hasattr(training, "keep_built_objects"):  # as train does (older code: it did not)
-                training.keep_built_objects()
-            started, cpu_started = time.perf_counter(), time.process_time()
-            model.learn(total_timesteps=steps, reset_num_timesteps=False)
+            # as train learns (the older code's train had no built_objects_frozen)
+            frozen = getattr(training, "built_objects_frozen", contextlib.nullcontext)
+            with frozen():
+                started, cpu_started = time.perf_counter(), time.process_time()
+                model.learn(total_timesteps=steps, reset_num_timesteps=False)
             done = model.num_timesteps - ROLLOUT
             return done / (time.perf_counter() - started), done / (time.process_time() - cpu_started)
     finally:

@@ -16,6 +16,7 @@ import gc
 import shlex
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import gymnasium as gym
@@ -112,13 +113,13 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
                                        n_eval_episodes=config.n_eval_episodes, deterministic=True, verbose=0),
     ])
     remaining = config.total_timesteps - model.num_timesteps
-    keep_built_objects()
     started = time.perf_counter()
     try:
         if remaining > 0:
             bar = [_progress_bar()] if progress_bar else []
-            model.learn(total_timesteps=remaining, callback=CallbackList([callbacks, *bar]),
-                        reset_num_timesteps=not resume, tb_log_name="ppo")
+            with built_objects_frozen():
+                model.learn(total_timesteps=remaining, callback=CallbackList([callbacks, *bar]),
+                            reset_num_timesteps=not resume, tb_log_name="ppo")
         write_atomic_with(run_dir / "model.zip", model.save)
         if config.normalize:
             write_atomic_with(run_dir / "vecnormalize.pkl", env.save)
@@ -129,12 +130,19 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
     return run_dir / "model.zip"
 
 
-def keep_built_objects() -> None:
-    """Moves every object built so far (the stations, the envs, the model) out of the cyclic
-    garbage collector's view (``gc.freeze``): they live for the whole training, and the full
-    collections that the envs' per-step info dicts trigger would otherwise walk all of them
-    (a fifth of PPO's time on the batched env, benchmarks/train_speed.py)."""
+@contextmanager
+def built_objects_frozen():
+    """While in it, every object built before (the stations, the envs, the model) is out of
+    the cyclic garbage collector's view (``gc.freeze``, after a collection): they live for the
+    whole training, and the full collections that the envs' per-step info dicts trigger would
+    otherwise walk all of them (a fifth of PPO's time on the batched env,
+    benchmarks/train_speed.py); ``gc.unfreeze`` after."""
+    gc.collect()
     gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def _progress_bar():
