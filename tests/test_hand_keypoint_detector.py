@@ -103,3 +103,15 @@ def test_works_with_the_ground_truth_backend():
 def test_rejects_a_bad_period():
     with pytest.raises(ValueError, match="period_s"):
         HandKeypointDetector(GroundTruthHandDetector(lambda: np.zeros((21, 3))), CameraIntrinsics.from_fov(4, 3), 0.0)
+
+
+def test_segmenting_by_labels_needs_self_labels_and_a_backend_that_reads_them():
+    intrinsics = CameraIntrinsics.from_fov(4, 3)
+    with pytest.raises(ValueError, match="hand_labels need self_labels"):
+        HandKeypointDetector(GroundTruthHandDetector(lambda: np.zeros((21, 3))), intrinsics, 0.1,
+                             self_labels=[1], hand_labels=[2])
+    with pytest.raises(ValueError, match="hand_labels need self_labels"):
+        HandKeypointDetector(RenderedHandDetector(RigidTransform()), intrinsics, 0.1, hand_labels=[2])
+    system = HandKeypointDetector(RenderedHandDetector(RigidTransform()), intrinsics, 0.1, self_labels=[1],
+                                  hand_labels=[2])
+    assert not system.HasInputPort("color_image") and system.HasInputPort("label_image")

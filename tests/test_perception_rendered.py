@@ -79,3 +79,25 @@ def test_no_hand_bad_image_and_bad_arguments(render):
     assert detector.detect(rgb, depth[:10], intrinsics).status == DetectionStatus.BAD_IMAGE
     with pytest.raises(ValueError, match="iterations"):
         RenderedHandDetector(X_CH, iterations=0)
+
+
+def test_the_fits_jacobian_matches_central_differences(render):
+    """The residual's analytic Jacobian (joints and, tracking, the base offset) against central
+    differences of the residual, off the optimum (a perturbed posture, a moved base)."""
+    import cv2
+
+    q = SVH.sample_posture("wp", np.random.default_rng(5))[0]
+    rgb, depth, intrinsics, X_CH, _ = render(q)
+    detector = RenderedHandDetector(X_CH, track_position=True)
+    mask = detector.near_hand(detector.skin_pixels(rgb), depth, intrinsics)
+    rows, columns = np.nonzero(mask)
+    p_H = X_CH.inverse().multiply(detector._back_project(depth[rows, columns], rows, columns, intrinsics)[:300].T).T
+    free = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3).astype(float)
+    rng = np.random.default_rng(0)
+    x = np.append(np.clip(q + rng.normal(0.0, 0.1, 9), SVH.lower, SVH.upper), rng.normal(0.0, 0.004, 3))
+    residual = lambda x: detector._residual(x[:9], p_H, free, depth, intrinsics, x[9:])  # noqa: E731
+    r, J = detector._residual(x[:9], p_H, free, depth, intrinsics, x[9:], jacobian=True)
+    steps = 1e-6 * np.eye(len(x))
+    J_differences = np.column_stack([(residual(x + step) - residual(x - step)) / 2e-6 for step in steps])
+    assert np.array_equal(r, residual(x)) and np.abs(J).max() > 0.1
+    np.testing.assert_allclose(J, J_differences, atol=1e-4)

@@ -44,19 +44,28 @@ class HandKeypointDetector(LeafSystem):
     robot hiding the hand is detected too: a frame in which any of the last found keypoints
     lies within ``ROBOT_MARGIN_PX`` pixels of a robot pixel has confidence 0 (no measurement:
     with the robot at the hand, a fit's fingers went 2-5 cm wrong at a good RMS).
+
+    ``hand_labels`` (the render labels of the hand's bodies; needs ``self_labels`` and a backend
+    with ``detect_pixels``, the rendered detector) segments the hand by its labels instead of its
+    colour: the system then has no ``color_image`` input and the camera renders no colour image.
     """
 
     def __init__(self, backend: HandKeypointDetectorBackend, intrinsics: CameraIntrinsics, period_s: float,
                  X_BC: RigidTransform = RigidTransform(), X_WHand: RigidTransform | None = None,
-                 self_labels=()):
+                 self_labels=(), hand_labels=()):
         super().__init__()
         if period_s <= 0:
             raise ValueError(f"period_s must be positive, got {period_s}")
+        if len(hand_labels) and not (len(self_labels) and hasattr(backend, "detect_pixels")):
+            raise ValueError(f"hand_labels need self_labels and a backend that segments by labels (detect_pixels); "
+                             f"the {backend.name!r} backend with {len(self_labels)} self labels does not")
         self._backend = backend
         self._intrinsics = intrinsics
         self._X_BC = X_BC
         self._X_WHand = X_WHand
-        self._color = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
+        self._hand_labels = np.asarray(sorted(hand_labels), dtype=np.int16)
+        if not len(self._hand_labels):
+            self._color = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
         self._depth = self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self._X_WB = self.DeclareAbstractInputPort("X_WB", AbstractValue.Make(RigidTransform()))
         self._self_labels = np.asarray(sorted(self_labels), dtype=np.int16)
@@ -81,15 +90,21 @@ class HandKeypointDetector(LeafSystem):
         if self._X_WHand is not None and hasattr(self._backend, "X_CH") and not (tracks and self._hand_placed):
             self._backend.X_CH = X_WC.inverse().multiply(self._X_WHand)
             self._hand_placed = True
-        rgb = self._color.Eval(context).data[:, :, :3]
         depth = self._depth.Eval(context).data
+        depth = depth.reshape(depth.shape[:2])
         previous = context.get_discrete_state(self._state).value()
         hidden = 0.0
         if len(self._self_labels):
-            robot = np.isin(self._label.Eval(context).data[:, :, 0], self._self_labels)
-            rgb = np.where(robot[:, :, None], 0, rgb).astype(np.uint8)
+            labels = self._label.Eval(context).data[:, :, 0]
+            robot = np.isin(labels, self._self_labels)
             hidden = self._hidden_by_robot(robot, X_WC, previous[:_STATUS].reshape(NUM_KEYPOINTS, 3))
-        detection = self._backend.detect(rgb, depth.reshape(depth.shape[:2]), self._intrinsics)
+        if len(self._hand_labels):
+            detection = self._backend.detect_pixels(np.isin(labels, self._hand_labels), depth, self._intrinsics)
+        else:
+            rgb = self._color.Eval(context).data[:, :, :3]
+            if len(self._self_labels):
+                rgb = np.where(robot[:, :, None], 0, rgb).astype(np.uint8)
+            detection = self._backend.detect(rgb, depth, self._intrinsics)
         p_WK = X_WC.multiply(detection.keypoints_C.T).T.reshape(-1) if detection.found else previous[:_STATUS]
         confidence = float(np.mean(detection.confidence)) if detection.found and hidden == 0.0 else 0.0
         discrete_state.get_mutable_vector(self._state).SetFromVector(

@@ -4,8 +4,9 @@ With ``Scenario.camera_loop.enabled`` the station wires, each frame of the camer
 ``keypoints_camera`` (a periodic discrete update at the camera's ``fps``, at least
 ``MIN_LOOP_FPS``):
 
-    RgbdSensor -> HandKeypointDetector (the robot's own pixels filtered out by their render
-    labels; the backend fits the hand's base position too: the hand moves) -> GraspTopologyClassifier -> TopologyEvidence (the topology changes only after
+    RgbdSensor (depth and label images only) -> HandKeypointDetector (the hand's pixels found by
+    their render labels, the robot's own labels telling when it hides the hand; the backend fits
+    the hand's base position too: the hand moves) -> GraspTopologyClassifier -> TopologyEvidence (the topology changes only after
     ``topology_frames`` frames of evidence) -> ObjectPoseEstimator (eq. 1 and the refinement)
     -> TargetPoseFilter (``perception.target_filter``: constant velocity, predicting through
     frames the robot hides or the fit doubts)
@@ -87,13 +88,13 @@ def add_camera_loop(builder: DiagramBuilder, scenario, station_plant, sensor, ca
     backend = make_backend(scenario.keypoints_detector, config, X_CH=X_WC.inverse() @ X_WHand,
                            receiver=scenario.receiver)
     plant = station_plant.plant
-    robot_labels = [int(body) for model in (station_plant.sawyer, station_plant.ar10, station_plant.object)
-                    for body in plant.GetBodyIndices(model)]  # MultibodyPlant labels a body's geometry by its index
+    labels = lambda *models: [int(body) for model in models for body in plant.GetBodyIndices(model)]  # noqa: E731
+    # MultibodyPlant labels a body's geometry by its index
     detector = builder.AddNamedSystem("hand_keypoint_detector", HandKeypointDetector(
         backend, CameraIntrinsics.from_camera_info(color_camera.core().intrinsics()), period, X_BC=X_BC,
-        X_WHand=X_WHand, self_labels=robot_labels))
+        X_WHand=X_WHand, self_labels=labels(station_plant.sawyer, station_plant.ar10, station_plant.object),
+        hand_labels=labels(station_plant.receiver)))
     builder.Connect(sensor.label_image_output_port(), detector.GetInputPort("label_image"))
-    builder.Connect(sensor.color_image_output_port(), detector.GetInputPort("color_image"))
     builder.Connect(sensor.depth_image_32F_output_port(), detector.GetInputPort("depth_image"))
     builder.Connect(sensor.body_pose_in_world_output_port(), detector.GetInputPort("X_WB"))
     classifier = builder.AddNamedSystem("grasp_classifier", GraspTopologyClassifier(
