@@ -18,7 +18,9 @@ keypoints -> topology evidence -> target -> filter every frame), one core.
    step the filtered target ``target.X_WT`` and the frame's own estimate ``target.X_WT_measured``
    are compared with the true target of the moving hand (``station.receiver_target.target_of_hand_at``):
    the median and the 90th percentile of the position error (mm), the share of steps the filter
-   predicted without a measurement (occluded), the loop's real-time factor on CPU time (policy,
+   predicted without a measurement (occluded), the median error of the filter's velocity
+   ``target.velocity`` against the hand's (``ReceiverPath.velocity``; cm/s) on steps it measured
+   and on steps it predicted (hidden), the loop's real-time factor on CPU time (policy,
    shield, camera and plant, the closing and the hold included); for ``regrasp`` trials whose grasp changed, whether the station's
    topology at the end is the new grasp; the trials' statuses. The last line is a one-line summary.
 
@@ -97,13 +99,15 @@ def handover(kind: str, topology: str, seed: int, policy, shield) -> dict:
     scenario = _scenario(kind, topology)
     station = MakeHandoverStation(scenario)
     moving = MovingHand.draw(scenario, seed, CLOSING_HAND_SPEED)
-    errors, occluded, end = [], [], [0.0]
+    errors, occluded, velocity_errors, end = [], [], [], [0.0]
 
     def observe(station_context, final: bool) -> None:
         end[0] = station_context.get_time()
         if not final:
             errors.append(_errors(station, station_context, moving.path))
             occluded.append(station.GetOutputPort("target.occluded").Eval(station_context)[0] > 0.5)
+            velocity = station.GetOutputPort("target.velocity").Eval(station_context)[3:]
+            velocity_errors.append(float(np.linalg.norm(velocity - moving.path.velocity(end[0]))))
 
     cpu = time.process_time()
     outcome = run_policy_handover(station, policy, station.handles.receiver_hand.template_postures(topology)[1],
@@ -111,9 +115,17 @@ def handover(kind: str, topology: str, seed: int, policy, shield) -> dict:
     cpu = time.process_time() - cpu
     filtered, frame = np.array(errors).T
     changed = len(moving.path.grasps) > 1
+    hidden, velocity_errors = np.array(occluded), np.array(velocity_errors)
     return {"status": outcome.status, "filtered": filtered, "frame": frame, "occluded": float(np.mean(occluded)),
+            "velocity_seen": velocity_errors[~hidden], "velocity_hidden": velocity_errors[hidden],
             "rtf": end[0] / cpu, "changed": changed,
             "new_grasp_seen": changed and outcome.recognized_topology == moving.path.grasps[-1][1]}
+
+
+def _median_cm(results, key: str) -> float:
+    """The median (cm/s) of the trials' ``key`` speeds (NaN where none)."""
+    values = np.concatenate([r[key] for r in results])
+    return 100 * float(np.median(values)) if len(values) else float("nan")
 
 
 def main() -> None:
@@ -148,7 +160,7 @@ def main() -> None:
         shield = ClearanceShield(margin=SHIELD_MARGIN)
         print(f"handovers: {policy.name} behind the {1000 * SHIELD_MARGIN:g} mm shield, {args.trials} per topology")
         print(f"{'motion':<9} {'trials':>6} {'success':>8} {'filtered mm p50/p90':>20} {'frame mm p50/p90':>17} "
-              f"{'occluded':>9} {'loop RTF':>9}  statuses")
+              f"{'occluded':>9} {'velocity err cm/s seen/hidden':>30} {'loop RTF':>9}  statuses")
         regrasps = []
         for kind in args.motions:
             trials = [(topology, i) for topology in args.topologies for i in range(args.trials)]
@@ -161,6 +173,7 @@ def main() -> None:
                   f"{1000 * np.median(filtered):>9.1f}/{1000 * np.percentile(filtered, 90):<10.1f}"
                   f"{1000 * np.median(frame):>7.1f}/{1000 * np.percentile(frame, 90):<9.1f}"
                   f"{100 * np.mean([r['occluded'] for r in results]):>8.1f}% "
+                  f"{_median_cm(results, 'velocity_seen'):>20.1f}/{_median_cm(results, 'velocity_hidden'):<9.1f}"
                   f"{np.mean([r['rtf'] for r in results]):>8.2f}x  "
                   + ", ".join(f"{status.name.lower()} {count}" for status, count in
                               sorted(Counter(r["status"] for r in results).items(), key=lambda item: item[0].name)))
