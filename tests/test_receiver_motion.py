@@ -15,7 +15,7 @@ from handover_drake.hand.receiver_motion import (
     minimum_jerk,
 )
 from handover_drake.hand.receivers import RECEIVERS
-from handover_drake.hand.topologies import OBJECT_AFFORDANCES, TOPOLOGIES, get_topology
+from handover_drake.hand.topologies import TOPOLOGIES, get_topology, model_affordances
 from handover_drake.station.scenario import LoadScenario
 
 X_WWAIT = RigidTransform([0.80, 0.05, 0.995])
@@ -122,12 +122,25 @@ def test_regrasp_changes_to_a_grasp_the_object_affords():
             p = path("regrasp", seed, topology)
             (t0, first), (t1, second) = p.grasps
             assert t0 == 0.0 and first == topology and second != topology
-            afforded = OBJECT_AFFORDANCES.get(get_topology(topology).object_name, ())
-            if len(afforded) > 1:
-                assert second in afforded
+            assert second in model_affordances(get_topology(topology).object_name)
             assert p.topology_at(t1 - 1e-6) == topology and p.topology_at(t1) == second
     shares = [len(path("mixed", seed).grasps) > 1 for seed in range(400)]
     assert 0.1 < np.mean(shares) < 0.3  # regrasp_share 0.2
+
+
+def test_the_phase_names_what_the_hand_is_doing():
+    p = path("hesitate", 3)
+    reach, hesitation = component(p, Reach), component(p, Hesitation)
+    if reach.start > 1e-3:
+        assert p.phase_at(reach.start - 1e-3) == "before_reach"
+    assert p.phase_at(reach.start + 0.5 * reach.duration) == "reach"
+    assert p.phase_at(hesitation.start + 0.5 * hesitation.duration) == "pull_back"
+    assert p.phase_at(hesitation.start + 1.5 * hesitation.duration) == "come_again"
+    assert p.phase_at(hesitation.start + 2.5 * hesitation.duration) == "still"
+    r = path("regrasp", 3)
+    change = r.grasps[1][0]
+    assert r.phase_at(change + 0.5 * r.reshape_duration) == "reshape"
+    assert path("drift", 3).phase_at(5.0) == "drift" and path("static").phase_at(5.0) == "still"
 
 
 def test_the_drake_trajectory_matches_the_path():

@@ -3,16 +3,24 @@
 import dataclasses
 
 import numpy as np
+import pytest
 from pydrake.math import RigidTransform
 
 from handover_drake.grasp.classifier import HIDDEN_SIZES, GraspClassifier
 from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.preprocessing import preprocess
-from handover_drake.grasp.target_refinement import clear_of_fingers, refined_object_pose, seat_in_palm
+from handover_drake.grasp.target_refinement import clear_of_fingers, keypoint_clearance, refined_object_pose, seat_in_palm
 from handover_drake.grasp.training.dataset import make_dataset
 from handover_drake.grasp.training.train import ClassifierTrainConfig, train_mlp
 from handover_drake.hand.receivers import DEFAULT_RECEIVER, TargetFit, get_receiver
-from handover_drake.hand.topologies import TOPOLOGIES, TOPOLOGY_TABLE, GraspSpec, get_topology
+from handover_drake.hand.topologies import (
+    TOPOLOGIES,
+    TOPOLOGY_TABLE,
+    GraspSpec,
+    get_topology,
+    model_affordances,
+    receiving,
+)
 from handover_drake.station.object_holds import object_hold_pose, presenting_joints
 
 # a wrap around a thin ball-sized object: what a new topology would add; a receiver's offset and seat for it
@@ -59,3 +67,22 @@ def test_the_package_table_is_untouched_and_its_objects_read_from_their_records(
     assert presenting_joints("card")[5:] == card.present_j5_j6
     assert presenting_joints("ball")[5:] != card.present_j5_j6
     assert np.allclose(object_hold_pose("card").rotation().ToRollPitchYaw().vector(), card.hold_rpy_GO)
+
+
+def test_each_object_model_affords_its_own_grasp_and_another():
+    for record in TOPOLOGY_TABLE:
+        afforded = model_affordances(record.object_name)
+        assert record.code in afforded and len(set(afforded) - {record.code}) >= 1
+    with pytest.raises(ValueError, match="unknown object model"):
+        model_affordances("mug")
+
+
+def test_a_grasp_receiving_another_object_clears_that_objects_shape():
+    svh = get_receiver(DEFAULT_RECEIVER)
+    keypoints = svh.kinematics().keypoints(svh.template_postures("wt")[0])
+    assert receiving("wt", "card") is get_topology("wt")
+    pen_in_wt = receiving("wt", "pen")
+    assert pen_in_wt.code == "wt" and pen_in_wt.object_name == "pen"
+    X_card, X_pen = refined_object_pose(keypoints, "wt"), refined_object_pose(keypoints, pen_in_wt)
+    assert not X_card.IsNearlyEqualTo(X_pen, 1e-6)  # the pen is cleared of the fingers, not the card
+    assert keypoint_clearance(X_pen, keypoints, "pen") > max(keypoint_clearance(X_card, keypoints, "pen"), 0.0)

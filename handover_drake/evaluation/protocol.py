@@ -18,6 +18,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -45,9 +46,11 @@ def make_trial_env(config: HandoverEnvConfig, meshcat=None) -> gym.Env:
                     max_episode_steps=MAX_EPISODE_STEPS)
 
 
-def run_trial(env: gym.Env, policy, seed: int, closing_gate: float = CLOSING_GATE) -> TrialOutcome:
+def run_trial(env: gym.Env, policy, seed: int, closing_gate: float = CLOSING_GATE,
+              on_step: Callable[[int, dict], None] | None = None) -> TrialOutcome:
     """One trial of ``policy`` in ``env`` (``make_trial_env``) from ``seed``, the hand closing
-    at ``closing_gate`` (m; module docstring); returns its outcome."""
+    at ``closing_gate`` (m; module docstring); returns its outcome. ``on_step(steps, info)``,
+    where given, sees each control step's ``info`` (a benchmark's trace of the trial)."""
     started = time.perf_counter()
     handover = env.unwrapped
     observation, info = env.reset(seed=seed)
@@ -56,6 +59,8 @@ def run_trial(env: gym.Env, policy, seed: int, closing_gate: float = CLOSING_GAT
     while True:
         observation, _, terminated, truncated, info = env.step(policy.act(observation))
         steps += 1
+        if on_step is not None:
+            on_step(steps, info)
         max_contacts = max(max_contacts, info["contact_count"])
         if (truncated and not terminated) or info["contacts_so_far"] > 0:
             break  # a touch of the human hand fails the trial whatever follows

@@ -16,8 +16,8 @@ the waiting one. The components, each a function of time added to the waiting po
   less along a random direction.
 - ``hesitation``: after the reach the hand pulls back and comes again (two minimum-jerk moves).
 - ``regrasp``: during or after the reach the hand re-shapes, in ``reshape_duration`` s, to
-  another topology (one its object affords where the object affords several,
-  ``hand.topologies.OBJECT_AFFORDANCES``).
+  another topology that the object the robot holds affords
+  (``hand.topologies.model_affordances``: each model affords one other).
 
 The kinds: ``static`` (none: the hand waits where it is, and nothing is drawn from ``rng``),
 ``reach``, ``drift`` (drift and tremor), ``hesitate`` (reach and hesitation), ``regrasp``
@@ -34,7 +34,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.trajectories import PiecewisePolynomial, PiecewisePose, PiecewiseQuaternionSlerp
 
-from handover_drake.hand.topologies import OBJECT_AFFORDANCES, TOPOLOGIES, get_topology
+from handover_drake.hand.topologies import get_topology, model_affordances
 
 MOTION_KINDS = ("static", "reach", "drift", "hesitate", "regrasp", "mixed")
 KIND_COMPONENTS = {
@@ -45,6 +45,7 @@ KIND_COMPONENTS = {
     "regrasp": ("reach", "regrasp"),
     "mixed": ("reach", "drift", "tremor"),
 }
+PHASES = ("reshape", "pull_back", "come_again", "reach", "before_reach", "drift", "still")  # ReceiverPath.phase_at
 PLACEMENT_PERIOD = 0.01  # s: how often a simulation places a moving hand (a 1 m/s reach: 1 cm per piece)
 SAMPLE_PERIOD = 0.002  # s: the knots of ``ReceiverPath.as_piecewise_pose`` (10 Hz tremor: 50 per period)
 
@@ -187,7 +188,8 @@ class ReceiverPath:
     """One trial's motion of the receiver's hand: ``X_WHand(t)`` (the waiting pose
     ``X_WWait`` moved by the sum of the ``components``' offsets), ``velocity(t)`` (m/s,
     world), ``topology_at(t)`` (``grasps``: (time, topology) from time 0, in order; the hand
-    re-shapes to each for ``reshape_duration`` s from its time: ``reshape_fraction(t)``), ``is_static``;
+    re-shapes to each for ``reshape_duration`` s from its time: ``reshape_fraction(t)``),
+    ``phase_at(t)`` (what the hand is doing), ``is_static``;
     ``as_piecewise_pose()`` the pose as a Drake ``PiecewisePose``."""
 
     kind: str
@@ -228,6 +230,20 @@ class ReceiverPath:
             return 1.0
         return float(minimum_jerk((t - self.grasps[-1][0]) / self.reshape_duration)[0])
 
+    def phase_at(self, t: float) -> str:
+        """What the hand is doing at ``t`` (one of ``PHASES``, the first that applies): re-shaping
+        to its new grasp (``reshape``), a hesitation's ``pull_back`` or ``come_again``, the
+        ``reach``, waiting ``before_reach``, else ``drift`` where the path drifts, ``still`` otherwise."""
+        if len(self.grasps) > 1 and 0.0 < self.reshape_fraction(t) < 1.0:
+            return "reshape"
+        for component in self.components:
+            if isinstance(component, Hesitation) and component.start <= t < component.start + 2 * component.duration:
+                return "pull_back" if t < component.start + component.duration else "come_again"
+        for component in self.components:
+            if isinstance(component, Reach) and t < component.start + component.duration:
+                return "reach" if t >= component.start else "before_reach"
+        return "drift" if any(isinstance(component, Drift) for component in self.components) else "still"
+
     def as_piecewise_pose(self, sample_period: float = SAMPLE_PERIOD) -> PiecewisePose:
         """The pose over [0, ``horizon``] as a ``PiecewisePose``: the position a cubic Hermite
         spline through samples of ``offset`` and ``velocity`` every ``sample_period`` s, the
@@ -267,10 +283,9 @@ def _turned(direction: np.ndarray, rng: np.random.Generator, spread: float) -> n
 
 
 def regrasp_topology(topology: str, rng: np.random.Generator) -> str:
-    """Another topology to change to from ``topology``: one that its object affords
-    (``OBJECT_AFFORDANCES``) if any, else any other of ``TOPOLOGIES``."""
-    afforded = OBJECT_AFFORDANCES.get(get_topology(topology).object_name, ())
-    others = [t for t in afforded if t != topology and t in TOPOLOGIES] or [t for t in TOPOLOGIES if t != topology]
+    """Another topology to change to from ``topology``: one that the object the robot hands
+    over in it (its ``object_name``) affords (``hand.topologies.model_affordances``)."""
+    others = [t for t in model_affordances(get_topology(topology).object_name) if t != topology]
     return str(others[rng.integers(len(others))])
 
 

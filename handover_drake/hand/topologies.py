@@ -16,6 +16,7 @@ PIP), axis index PIP -> index MCP.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -182,3 +183,25 @@ OBJECT_AFFORDANCES: dict[str, tuple[str, ...]] = {
     "card": ("wt", "rp"),
     "plate": ("wt", "rc"),
 }
+
+# The entry of OBJECT_AFFORDANCES that each topology's object model (``Topology.object_name``) stands for.
+MODEL_AFFORDANCE_ENTRY: dict[str, str] = {
+    "ball": "ball", "large_cylinder": "bottle", "handle_bar": "handle", "disk": "lid", "pen": "pen", "card": "card",
+}
+
+
+def model_affordances(object_name: str) -> tuple[str, ...]:
+    """The topologies that the object model ``object_name`` (a ``Topology.object_name``) affords,
+    its own topology among them; ValueError naming the known models otherwise."""
+    if object_name not in MODEL_AFFORDANCE_ENTRY:
+        raise ValueError(f"unknown object model {object_name!r}; known: {sorted(MODEL_AFFORDANCE_ENTRY)}")
+    return OBJECT_AFFORDANCES[MODEL_AFFORDANCE_ENTRY[object_name]]
+
+
+def receiving(topology: str | Topology, object_name: str) -> Topology:
+    """The record of ``topology`` (a code or a record) receiving the object model ``object_name``
+    instead of its own: the hand's key points and fits are the topology's, the object's shape
+    (the target's clearance from the fingers, ``grasp.target_refinement``) the one given. A
+    receiver who changes grasp while the robot holds its object is handed that object."""
+    record = get_topology(topology)
+    return record if record.object_name == object_name else dataclasses.replace(record, object_name=object_name)

@@ -5,11 +5,13 @@ from __future__ import annotations
 from pydrake.math import RigidTransform
 
 from handover_drake.grasp.target_refinement import refined_object_pose
+from handover_drake.hand.topologies import receiving
 
 TARGET_SOURCES = ("keypoints", "station")
 
 
-def receiver_target(station, station_context, topology: str, source: str) -> RigidTransform:
+def receiver_target(station, station_context, topology: str, source: str,
+                    object_name: str | None = None) -> RigidTransform:
     """X_WT from the station's ``receiver.keypoints`` in ``station_context``.
 
     ``source`` "station": the station's own chain (keypoints -> topology classifier ->
@@ -18,7 +20,10 @@ def receiver_target(station, station_context, topology: str, source: str) -> Rig
     (``grasp.target_refinement.refined_object_pose``: eq. 1, moved out of the hand)
     on the same keypoints with the episode's true ``topology`` (a perfect classifier:
     trains the controller without the classifier's errors) and the station's receiver
-    hand (its palm and target fits). Never the object's ground-truth pose.
+    hand (its palm and target fits), for the object model ``object_name`` in that grasp
+    (``hand.topologies.receiving``; None: the topology's own object; a receiver who changed
+    grasp is handed the object the robot holds; the "station" chain's estimate is its own
+    classified topology's). Never the object's ground-truth pose.
     """
     if source not in TARGET_SOURCES:
         raise ValueError(f"unknown target source {source!r}; expected one of {TARGET_SOURCES}")
@@ -27,7 +32,8 @@ def receiver_target(station, station_context, topology: str, source: str) -> Rig
             raise ValueError("target source 'station' needs a scenario with target_from_keypoints: true")
         return station.GetOutputPort("target.X_WT").Eval(station_context)
     keypoints = station.receiver_keypoints(station_context)
-    return refined_object_pose(keypoints, topology, receiver=station.handles.receiver_hand)
+    record = topology if object_name is None else receiving(topology, object_name)
+    return refined_object_pose(keypoints, record, receiver=station.handles.receiver_hand)
 
 
 def target_of_hand_at(station, station_context, topology: str, X_WHand: RigidTransform) -> RigidTransform:

@@ -8,7 +8,8 @@ displacement). Where the path changes the grasp, from its second ``grasps`` time
 re-shapes to the new topology's posture (the joints on a minimum-jerk profile over the
 path's ``reshape_duration``, ``ReceiverPath.reshape_fraction``, handed to ``set_posture``:
 the kinematic fidelity sets the joints, the dynamic one commands them), and the new
-topology's target is estimated again from the hand's keypoints at each call. ``restore``
+topology's target, for the object the robot holds (``station.receiver_target``'s
+``object_name``), is estimated again from the hand's keypoints at each call. ``restore``
 puts the mount back at the waiting pose.
 """
 
@@ -64,7 +65,8 @@ class MovingReceiver:
             self._set_posture((1.0 - fraction) * self._waiting + fraction * np.asarray(waiting, dtype=float))
             self.closed_posture = closed
             self._X_WT_wait = X_Displacement.inverse() @ receiver_target(
-                self._station, self._station_context, topology, self._target_source)
+                self._station, self._station_context, topology, self._target_source,
+                self._station.scenario.object_name)
         return X_Displacement @ self._X_WT_wait
 
     def restore(self) -> None:
