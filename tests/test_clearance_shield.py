@@ -41,6 +41,18 @@ def test_a_command_into_the_hand_keeps_its_share_of_the_clearance_and_its_sidewa
     np.testing.assert_allclose(X_WS.translation() - X_WO.translation(), [0.0, 0.004, -0.002], atol=1e-5)
 
 
+def test_the_object_gives_way_to_a_hand_coming_at_it():
+    still = RigidTransform(X_WO.translation())
+    assert shielded_pose(X_WO, still, [_wall(0.004)], SHIELD, np.zeros(3)) is still
+    # the hand comes 3 mm nearer along the pair's normal: the object may close at most 1.5 - 3 mm
+    X_WS = shielded_pose(X_WO, still, [_wall(0.004)], SHIELD, np.array([-0.003, 0.0, 0.0]))
+    np.testing.assert_allclose(X_WS.translation() - X_WO.translation(), [-0.0015, 0.0, 0.0], atol=1e-5)
+    # moving away it leaves the command as it was
+    toward = RigidTransform(X_WO.translation() + [0.003, 0.0, 0.0])
+    assert shielded_pose(X_WO, toward, [_wall(0.004)], SHIELD, np.array([0.002, 0.0, 0.0])) is toward
+    assert SHIELD.query_horizon(np.array([0.0, 0.003, 0.004])) == pytest.approx(SHIELD.horizon + 0.005)
+
+
 def test_a_rotation_that_swings_a_point_into_the_hand_is_limited_too():
     # The witness point 5 cm along y of the object's origin, the wall 4 mm along +x of it: a
     # turn theta about z moves the point by -0.05 theta along x. The command, a pure turn of

@@ -11,12 +11,16 @@ by about n . (dp + theta x r), r = c - p_WO. The shield keeps
     n . (dp + theta x r) >= -rate * max(phi - margin, 0)    for every such pair,
 
 so that the clearance shrinks at most by the share ``rate`` of what is left above
-``margin`` per step, and a pair already within the margin may not come nearer. Of the
+``margin`` per step, and a pair already within the margin may not come nearer. A moving
+receiver's hand moves by dh over the step, which changes phi by -n . dh: with ``hand_motion``
+the condition's right side gains n . dh, so the object gives way to a hand coming at it, and
+the pairs are looked for |dh| farther (``query_horizon``). Of the
 motions that satisfy every pair it takes the one nearest the commanded (dp_0, theta_0):
 min |dp - dp_0|^2 + (rotation_length |theta - theta_0|)^2, a quadratic program of 6
-variables solved by Drake's ``Solve``. Standing still always satisfies the conditions (the
-object may sit within the margin of fingers on opposite sides, where pushing out of both
-is impossible); should the solver still fail, the desired pose stays at the measured one.
+variables solved by Drake's ``Solve``. For a still hand standing still always satisfies the
+conditions (the object may sit within the margin of fingers on opposite sides, where pushing
+out of both is impossible); should the solver fail (a moving hand closing in from opposite
+sides), the desired pose stays at the measured one.
 With no pair within ``horizon`` (everywhere but the last centimetres) the command is unchanged.
 
 Why: the policies' touches of the receiver's hand come within 15 mm of the target, a
@@ -49,6 +53,11 @@ class ClearanceShield:
     rate: float = 0.5
     horizon: float = 0.02
     rotation_length: float = 0.05
+
+    def query_horizon(self, hand_motion: np.ndarray) -> float:
+        """How far (m) to look for pairs when the receiver's hand moves by ``hand_motion`` (3, m)
+        over the step: ``horizon`` and that far again, so that a fast hand is seen before it arrives."""
+        return self.horizon + float(np.linalg.norm(hand_motion))
 
     def __post_init__(self):
         if not (0 <= self.margin < self.horizon and 0 < self.rate <= 1 and self.rotation_length > 0):
@@ -83,9 +92,11 @@ def close_pairs(query_object: QueryObject, human: set, robot: set, horizon: floa
 
 
 def shielded_pose(X_WO: RigidTransform, X_WD: RigidTransform, pairs: list[ClosePair],
-                  shield: ClearanceShield) -> RigidTransform:
+                  shield: ClearanceShield, hand_motion: np.ndarray | None = None) -> RigidTransform:
     """The desired pose nearest ``X_WD`` whose motion from the measured ``X_WO`` keeps every
-    pair's clearance condition (module docstring); ``X_WD`` itself when it does."""
+    pair's clearance condition (module docstring); ``X_WD`` itself when it does. ``hand_motion``
+    (3, world, m; None: a still hand): how far the receiver's hand moves over the step, which
+    each pair's condition adds (n . hand_motion): the object gives way to a hand coming at it."""
     if not pairs:
         return X_WD
     p_WO, R_WO = X_WO.translation(), X_WO.rotation()
@@ -93,6 +104,8 @@ def shielded_pose(X_WO: RigidTransform, X_WD: RigidTransform, pairs: list[CloseP
     commanded = np.concatenate([X_WD.translation() - p_WO, R_OD.axis() * R_OD.angle()])
     A = np.array([np.concatenate([pair.normal, np.cross(pair.witness - p_WO, pair.normal)]) for pair in pairs])
     lower = np.array([-shield.rate * max(pair.distance - shield.margin, 0.0) for pair in pairs])
+    if hand_motion is not None:
+        lower = lower + np.array([pair.normal for pair in pairs]) @ np.asarray(hand_motion, dtype=float)
     if (A @ commanded >= lower).all():
         return X_WD
     program = MathematicalProgram()

@@ -118,13 +118,14 @@ class TwistCommand(LeafSystem):
     shielded against the pairs of ``robot`` and ``human`` geometries (GeometryId sets) while
     the context's parameter ``shield_active`` is on (the default): ``set_shield_active(context,
     False)`` turns it off when the receiver's hand closes on the object, which the shield
-    would otherwise take for the robot closing in (the arm then follows the object).
+    would otherwise take for the robot closing in (the arm then follows the object). With
+    ``V_WT`` the shield gives way to the receiver's hand moving at that velocity.
     """
 
     def __init__(self, scales: TwistScales = TwistScales(), period: float = CONTROL_PERIOD,
                  shield: ClearanceShield | None = None, human: set = frozenset(), robot: set = frozenset()):
         super().__init__()
-        self._scales = scales
+        self._scales, self._period = scales, period
         self._shield, self._human, self._robot = shield, set(human), set(robot)
         self.DeclareVectorInputPort("actions", ACTION_SIZE)
         self.DeclareAbstractInputPort("X_WT", AbstractValue.Make(RigidTransform()))
@@ -153,9 +154,10 @@ class TwistCommand(LeafSystem):
         v_WT = self.GetInputPort("V_WT").Eval(context) if self._scales.follow_target else None
         X_WD = integrate_twist(X_WD, action, X_WT, X_WO, self._scales, v_WT)
         if self._shield is not None and context.get_numeric_parameter(self._shield_active)[0]:
+            hand_motion = np.zeros(3) if v_WT is None else v_WT * self._period
             pairs = close_pairs(self.GetInputPort("query_object").Eval(context), self._human, self._robot,
-                                self._shield.horizon)
-            X_WD = shielded_pose(X_WO, X_WD, pairs, self._shield)
+                                self._shield.query_horizon(hand_motion))
+            X_WD = shielded_pose(X_WO, X_WD, pairs, self._shield, hand_motion)
         state.get_mutable_abstract_state(self._desired).set_value(X_WD)
 
     def _output(self, context, output) -> None:

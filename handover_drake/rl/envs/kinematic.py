@@ -15,7 +15,7 @@ context filters every other pair out of its queries (``contacts.query_only_pairs
 so that the query skips them. With a ``touch_margin`` (a training option) the pairs of the
 AR10 or the object with the hand that are apart by less than it count as well. With a
 ``shield`` (``control.clearance_shield``) the desired pose of each step is shielded against
-the AR10's and the object's pairs with the hand.
+the AR10's and the object's pairs with the hand, a moving hand's motion over the step with them.
 
 A moving receiver (``follow``'s ``hand.receiver_motion.ReceiverPath``) is placed after each
 step's arm motion at the path's pose of the episode's time (``rl.envs.moving_receiver``), so
@@ -149,9 +149,10 @@ class KinematicHandover:
     def step(self, action) -> None:
         X_WD = integrate_twist(self._X_WD, action, self.X_WT, self.X_WO, self._scales, self.V_WT)
         if self._shield is not None:
+            hand_motion = self.V_WT * CONTROL_PERIOD
             pairs = close_pairs(self._query_port.Eval(self._context), self._human, self._shielded,
-                                self._shield.horizon)
-            X_WD = shielded_pose(self.X_WO, X_WD, pairs, self._shield)
+                                self._shield.query_horizon(hand_motion))
+            X_WD = shielded_pose(self.X_WO, X_WD, pairs, self._shield, hand_motion)
         self._X_WD = X_WD
         self.move_arm_toward(_interpolate(self.X_WO, self._X_WD, self._response), IK_ITERATIONS,
                              refresh_jacobian=False)
