@@ -1,7 +1,7 @@
 """The camera in the loop: its real-time factor, the filtered target's error per motion kind, regrasps.
 
     python benchmarks/camera_loop.py [--trials 1] [--motions static reach ...] [--topologies wc ...]
-        [--seed 0] [--station-seconds 5] [--policy shipped] [--tiny]
+        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--policy shipped] [--tiny]
 
 Scenario ``handover_camera_loop`` (``station.camera_loop``: the camera at 10 frames per second,
 keypoints -> topology evidence -> target -> filter every frame), one core.
@@ -56,8 +56,14 @@ from handover_drake.trials.seeds import seed_range, trial_seed  # noqa: E402
 SCENARIO = "handover_camera_loop"
 
 
-def _scenario(kind: str, topology: str):
-    return LoadScenario(scenario_name=SCENARIO).replace(topology=topology, receiver_motion=ReceiverMotion(kind=kind))
+def _scenario(kind: str, topology: str, camera_size=None):
+    """The scenario with the hand on a ``kind`` path; ``camera_size`` (width, height) resizes the
+    loop's camera (its field of view kept)."""
+    scenario = LoadScenario(scenario_name=SCENARIO).replace(topology=topology, receiver_motion=ReceiverMotion(kind=kind))
+    if camera_size is not None:
+        camera = scenario.cameras[scenario.keypoints_camera]
+        camera.width, camera.height = camera_size
+    return scenario
 
 
 def _errors(station, station_context, path) -> tuple[float, float]:
@@ -68,9 +74,9 @@ def _errors(station, station_context, path) -> tuple[float, float]:
                                       - X_true.translation())) for port in ("target.X_WT", "target.X_WT_measured"))
 
 
-def station_alone(seconds: float, seed: int) -> dict:
+def station_alone(seconds: float, seed: int, camera_size=None) -> dict:
     """The camera-in-the-loop station, robot still, hand on a mixed path: real-time factor and errors."""
-    scenario = _scenario("mixed", "wc")
+    scenario = _scenario("mixed", "wc", camera_size)
     station = MakeHandoverStation(scenario)
     simulator = Simulator(station)
     context = simulator.get_mutable_context()
@@ -94,9 +100,9 @@ def station_alone(seconds: float, seed: int) -> dict:
             "frame_mm": 1000 * np.median(frame)}
 
 
-def handover(kind: str, topology: str, seed: int, policy, shield) -> dict:
+def handover(kind: str, topology: str, seed: int, policy, shield, camera_size=None) -> dict:
     """One handover with the camera in the loop; its errors, occlusion share, real-time factor."""
-    scenario = _scenario(kind, topology)
+    scenario = _scenario(kind, topology, camera_size)
     station = MakeHandoverStation(scenario)
     moving = MovingHand.draw(scenario, seed, CLOSING_HAND_SPEED)
     errors, occluded, velocity_errors, end = [], [], [], [0.0]
@@ -138,20 +144,26 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed base (default 0, the validation range)")
     parser.add_argument("--station-seconds", type=float, default=5.0,
                         help="simulated seconds of the station alone (default 5)")
+    parser.add_argument("--camera-size", type=int, nargs=2, metavar=("WIDTH", "HEIGHT"),
+                        help="the loop camera's image size in pixels, its field of view kept (default: the "
+                             "scenario's, 320 240)")
     add_policy_argument(parser)
     parser.add_argument("--tiny", action="store_true", help="the station alone for 0.5 s, no handovers (seconds)")
     args = parser.parse_args()
     if args.trials < 0 or args.station_seconds <= 0:
         parser.error("--trials must be >= 0 and --station-seconds > 0")
+    if args.camera_size is not None and min(args.camera_size) < 16:
+        parser.error(f"--camera-size must be at least 16 x 16 pixels, got {args.camera_size}")
     if args.tiny:
         args.trials, args.station_seconds = 0, 0.5
     try:
         policy = load_trained_policy(args.policy)
     except (FileNotFoundError, ValueError) as error:
         parser.error(f"--policy {args.policy}: {error}")
-    print(f"{SCENARIO}: camera at 10 frames per second, one core; {seed_range(args.seed, max(args.trials, 1))} seeds "
+    size = "x".join(map(str, args.camera_size)) if args.camera_size else "320x240"
+    print(f"{SCENARIO}: camera at 10 frames per second, {size} pixels, one core; {seed_range(args.seed, max(args.trials, 1))} seeds "
           f"(base {args.seed}); policy {policy.name}")
-    alone = station_alone(args.station_seconds, args.seed)
+    alone = station_alone(args.station_seconds, args.seed, args.camera_size)
     print(f"station alone ({args.station_seconds:g} s, robot still, mixed hand): real-time factor {alone['rtf']:.2f}x on "
           f"CPU time ({alone['wall_rtf']:.2f}x on the wall clock, {alone['wall_s']:.1f} s); target error median filtered {alone['filtered_mm']:.1f} mm, "
           f"frame {alone['frame_mm']:.1f} mm")
@@ -164,7 +176,7 @@ def main() -> None:
         regrasps = []
         for kind in args.motions:
             trials = [(topology, i) for topology in args.topologies for i in range(args.trials)]
-            results = [handover(kind, topology, trial_seed(args.seed, topology, i), policy, shield)
+            results = [handover(kind, topology, trial_seed(args.seed, topology, i), policy, shield, args.camera_size)
                        for topology, i in tqdm(trials, desc=f"{kind} handovers", unit="trial", leave=False)]
             filtered = np.concatenate([r["filtered"] for r in results])
             frame = np.concatenate([r["frame"] for r in results])
