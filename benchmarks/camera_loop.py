@@ -1,7 +1,7 @@
 """The camera in the loop: its real-time factor, the filtered target's error per motion kind, regrasps.
 
     python benchmarks/camera_loop.py [--trials 1] [--motions static reach ...] [--topologies wc ...]
-        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--policy shipped] [--tiny]
+        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--profile] [--policy shipped] [--tiny]
 
 Scenario ``handover_camera_loop`` (``station.camera_loop``: the camera at 10 frames per second,
 keypoints -> topology evidence -> target -> filter every frame), one core.
@@ -24,11 +24,14 @@ keypoints -> topology evidence -> target -> filter every frame), one core.
    shield, camera and plant, the closing and the hold included); for ``regrasp`` trials whose grasp changed, whether the station's
    topology at the end is the new grasp; the trials' statuses. The last line is a one-line summary.
 
+``--profile``: the station alone under cProfile (CPU time), its costliest functions printed.
 ``--tiny``: the station alone for 0.5 s and no handovers (seconds); the policy is loaded all the same.
 """
 
 import argparse
+import cProfile
 import os
+import pstats
 import time
 from collections import Counter
 
@@ -147,6 +150,8 @@ def main() -> None:
     parser.add_argument("--camera-size", type=int, nargs=2, metavar=("WIDTH", "HEIGHT"),
                         help="the loop camera's image size in pixels, its field of view kept (default: the "
                              "scenario's, 320 240)")
+    parser.add_argument("--profile", action="store_true",
+                        help="profile the station alone (cProfile on CPU time) and print its 15 costliest functions")
     add_policy_argument(parser)
     parser.add_argument("--tiny", action="store_true", help="the station alone for 0.5 s, no handovers (seconds)")
     args = parser.parse_args()
@@ -163,7 +168,14 @@ def main() -> None:
     size = "x".join(map(str, args.camera_size)) if args.camera_size else "320x240"
     print(f"{SCENARIO}: camera at 10 frames per second, {size} pixels, one core; {seed_range(args.seed, max(args.trials, 1))} seeds "
           f"(base {args.seed}); policy {policy.name}")
+    profile = cProfile.Profile(time.process_time) if args.profile else None
+    if profile:
+        profile.enable()
     alone = station_alone(args.station_seconds, args.seed, args.camera_size)
+    if profile:
+        profile.disable()
+        print("station alone, profiled (CPU seconds, the profiler's overhead included):")
+        pstats.Stats(profile).sort_stats("tottime").print_stats(15)
     print(f"station alone ({args.station_seconds:g} s, robot still, mixed hand): real-time factor {alone['rtf']:.2f}x on "
           f"CPU time ({alone['wall_rtf']:.2f}x on the wall clock, {alone['wall_s']:.1f} s); target error median filtered {alone['filtered_mm']:.1f} mm, "
           f"frame {alone['frame_mm']:.1f} mm")
