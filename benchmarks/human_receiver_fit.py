@@ -11,7 +11,7 @@ classifier reads the template as the topology and >= ``--read-share`` of 30 pers
 collision shapes at every 2 mm. Each survivor's closed posture is made as the SVH's were: each finger (its
 joints but the abduction) moves from the waiting posture along the way to the grasp's closed posture
 (``human_right.GRASP_CLOSED_POSTURES``, up to ``CLOSING_REACH`` times as far) until it first touches the
-object at its target, then ``SQUEEZE_RAD`` further (to the grasp's closed posture where it never touches); the
+object at its target, then ``--squeeze`` (0.3 rad) further (to the grasp's closed posture where it never touches); the
 thumb must touch. The survivors, the nearest the grasp first (the least openness + turn / 100 deg + offset /
 20 mm), run the scripted handover (scenario ``hydroelastic``) on the template and ``--variants`` validation
 persons (habits of ``FIT_SEED``); the first whose template and all persons but at most one hold untouched is
@@ -52,11 +52,14 @@ FIT_SEED = 4100  # the validation persons of the fit (never a trial seed: habits
 OPENNESS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
 THUMB_AZIMUTH_TURNS_DEG = (0.0, -10.0, -20.0, -30.0)
 THUMB_ELEVATION_TURNS_DEG = (-10.0, 0.0, 10.0, 20.0)
-OFFSETS_X_M = (0.0, -0.02)  # along the palm normal (< 0: into the hand, then cleared)
-OFFSETS_Y_M = (0.0, -0.008, 0.008, -0.02, 0.02)
-OFFSETS_Z_M = (0.0, -0.01, 0.01)
+# Target offsets in T, per grid: x along the palm normal (< 0: into the hand, then cleared), z along the axis.
+OFFSET_GRIDS: dict[str, tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]] = {
+    "narrow": ((0.0, -0.02), (0.0, -0.008, 0.008, -0.02, 0.02), (0.0, -0.01, 0.01)),
+    # out along the palm normal too and further across, for the wraps whose object sits off eq. 1's point
+    "wide": ((0.0, -0.02, 0.01, 0.02, 0.03), (0.0, -0.01, 0.01, -0.02, 0.02, -0.03, 0.03, -0.04), (0.0,)),
+}
 APPROACH_STEP_M = 0.002
-SQUEEZE_RAD = 0.3
+SQUEEZE_RAD = 0.3  # the default squeeze past first contact, as the SVH's templates were made
 CLOSING_REACH = 2.0
 CLOSING_STEPS = 40
 FINGERS = ("thumb", "index", "middle", "ring", "little")
@@ -84,16 +87,16 @@ def link_distances(room: PostureRoom, q: np.ndarray, X_WO) -> dict[str, float]:
     return out
 
 
-def closed_posture(room: PostureRoom, q: np.ndarray, X_WO) -> tuple[np.ndarray, list[str]]:
-    """The closed posture of waiting posture ``q`` around the object at ``X_WO`` (module docstring) and the
-    fingers that touch it."""
+def closed_posture(room: PostureRoom, q: np.ndarray, X_WO, squeeze: float = SQUEEZE_RAD) -> tuple[np.ndarray, list[str]]:
+    """The closed posture of waiting posture ``q`` around the object at ``X_WO`` (module docstring; ``squeeze`` rad
+    past first contact) and the fingers that touch it."""
     receiver = room.receiver
     spec = GRASP_CLOSED_POSTURES[room.code]
     closed, touching = q.copy(), []
     for finger in FINGERS:
         joints = finger_joints(receiver, finger)
         direction = spec[joints] - q[joints]
-        step = SQUEEZE_RAD / max(np.abs(direction).max(), 1e-9)  # the path's fraction that moves SQUEEZE_RAD
+        step = squeeze / max(np.abs(direction).max(), 1e-9)  # the path's fraction that moves squeeze
         for s in np.linspace(0.0, CLOSING_REACH, CLOSING_STEPS + 1):
             trial = q.copy()
             trial[joints] = q[joints] + s * direction
@@ -107,12 +110,12 @@ def closed_posture(room: PostureRoom, q: np.ndarray, X_WO) -> tuple[np.ndarray, 
     return np.clip(closed, receiver.lower, receiver.upper), touching
 
 
-def candidates(code: str):
-    """(shape, fit) pairs of ``code``, nearest the grasp first."""
+def candidates(code: str, offsets: str = "narrow"):
+    """(shape, fit) pairs of ``code`` with the target offsets of ``OFFSET_GRIDS[offsets]``, nearest the grasp first."""
     pairs = [((o, (az, el)), TargetFit(offset_T=offset))
              for o, az, el, offset in itertools.product(
                  OPENNESS, THUMB_AZIMUTH_TURNS_DEG, THUMB_ELEVATION_TURNS_DEG,
-                 itertools.product(OFFSETS_X_M, OFFSETS_Y_M, OFFSETS_Z_M))]
+                 itertools.product(*OFFSET_GRIDS[offsets]))]
     return sorted(pairs, key=lambda p: p[0][0] + (abs(p[0][1][0]) + abs(p[0][1][1])) / 100
                   + np.linalg.norm(p[1].offset_T) / 0.02)
 
@@ -153,14 +156,16 @@ def scripted_holds(receiver, code: str, q: np.ndarray, closed: np.ndarray, varia
 
 
 def fit_topology(code: str, classify, share: float, variants: int, tries: int, screened: int | None = None,
-                 way_in_margin: float = 0.0):
-    """(shape, fit, closed posture) of the first candidate of ``code`` that passes every check (None: none of
-    ``tries`` scripted ones, or of the first ``screened`` candidates; None: all)."""
+                 way_in_margin: float = 0.0, offsets: str = "narrow", squeeze: float = SQUEEZE_RAD,
+                 least_fingers: int = 0):
+    """(shape, fit, closed posture) of the first candidate of ``code`` (target offsets of the grid ``offsets``,
+    fingers closed ``squeeze`` rad past first contact) that passes every check (None: none of ``tries`` scripted
+    ones, or of the first ``screened`` candidates; None: all; the thumb and ``least_fingers`` fingers must touch)."""
     human = get_receiver("human_right")
     room = PostureRoom(human.name, code)
     kinematics = human.kinematics()
     tried, read_cache = 0, {}
-    for shape, fit in candidates(code)[:screened]:
+    for shape, fit in candidates(code, offsets)[:screened]:
         q = waiting_posture(code, *shape)
         if shape not in read_cache:
             read_cache[shape] = classify(kinematics.keypoints(q)[None])[0][0] == code and \
@@ -171,8 +176,8 @@ def fit_topology(code: str, classify, share: float, variants: int, tries: int, s
         clearance = way_in_room(room, q)
         if clearance <= way_in_margin:
             continue
-        closed, touching = closed_posture(room, q, room.target(q))
-        if "thumb" not in touching:
+        closed, touching = closed_posture(room, q, room.target(q), squeeze)
+        if "thumb" not in touching or len(touching) <= least_fingers:
             continue
         statuses = scripted_holds(room.receiver, code, q, closed, variants)
         tried += 1
@@ -197,6 +202,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="the least share of a shape's persons' variants read as the topology (default 0.9)")
     parser.add_argument("--way-in-margin", type=float, default=0.0, metavar="MM",
                         help="the least room (mm) the object keeps from the hand on its way in (default 0)")
+    parser.add_argument("--offsets", choices=tuple(OFFSET_GRIDS), default="narrow",
+                        help="the grid of target offsets (OFFSET_GRIDS; default narrow)")
+    parser.add_argument("--squeeze", type=float, default=SQUEEZE_RAD, metavar="RAD",
+                        help=f"how far each finger closes past first contact, rad (default {SQUEEZE_RAD})")
+    parser.add_argument("--least-fingers", type=int, default=0, metavar="N",
+                        help="the fingers besides the thumb that must touch the object as the hand closes (default 0)")
     parser.add_argument("--tiny", action="store_true",
                         help="a smoke run of seconds (rp's first 2 candidates, no variants): its figures mean nothing")
     args = parser.parse_args(argv)
@@ -207,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     found = {}
     for code in args.topologies:
         found[code] = fit_topology(code, classify, args.read_share, args.variants, args.candidates, screened,
-                                   args.way_in_margin / 1000.0)
+                                   args.way_in_margin / 1000.0, args.offsets, args.squeeze,
+                                   args.least_fingers)
         if found[code] is None:
             print(f"{code}: no fit", flush=True)
         else:

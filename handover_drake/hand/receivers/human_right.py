@@ -22,8 +22,9 @@ means) at its mid-range object size, converted:
   closes.
 - CLOSED_POSTURES[code]: where ``benchmarks/human_receiver_fit.py`` fitted the topology
   (FITTED_CLOSED_POSTURES), each finger closed from the waiting posture toward the grasp's closed
-  posture until it first touches the object at its target, then 0.3 rad further (as the SVH's
-  templates were made); elsewhere the grasp's closed posture, so that the PD servos squeeze the object.
+  posture until it first touches the object at its target, then a squeeze further (0.3 rad, as the SVH's
+  templates were made; rp 0.1, wt 0.5: WAITING_SHAPES' comment); elsewhere the grasp's closed posture, so
+  that the PD servos squeeze the object.
 
 TARGET_FITS: how the target refinement moves each topology's eq. 1 pose in this hand
 (``hand.receivers.TargetFit``), fitted by the same benchmark with the waiting shapes.
@@ -69,16 +70,20 @@ APERTURE_PER_OPENNESS_M = 0.075
 # shape, with a target fit and its closed posture, whose template and all persons but at most one of 3 held in
 # the scripted handover, and of which the classifier reads >= 90 % of 30 persons' variants as the topology; rc
 # with `--way-in-margin 2`: its shape with a way in of 0.0 mm was touched by the shipped policy, 3 of 5 validation
-# trials).
-# wh, wp: no shape of that grid has a way in for the object that holds (wh: none leaves the large cylinder a way
-# in; wp: every bar with a way in dropped, held 55-72 mm out of the palm between the thumb and the fingertips):
-# they keep the pre-shape.
+# trials). The squeeze past first contact (`--squeeze`), chosen on the shipped policy's dynamic validation trials
+# (seed base 0, 10 per topology): rp `--squeeze 0.1` (on the shape 0.3 rad had: 0.1, 0.2, 0.3 held 9, 7, 6 of 10, 0.3
+# closing the thin pen's pinch past the pen; the fit with 0.1 then took a nearer shape: 9 of 10), wt `--squeeze 0.5`
+# (0.1, 0.2, 0.3, 0.5: 0, 3, 7, 10 of 10); the others 0.3.
+# wh, wp: no shape of that grid, nor of the wider one (wh `--offsets wide`, wp `--offsets wide --least-fingers 2`:
+# 8 tried each), has a way in for an object that holds (wh: the large cylinder's way in ends in front of the
+# fingertips, which push it out as they close; wp: every bar with a way in dropped, in the first grid held 55-72 mm
+# out of the palm): they keep the pre-shape.
 WAITING_SHAPES: dict[str, tuple[float, tuple[float, float]]] = {
     "wc": (0.6, (-30.0, 20.0)),
     "wh": (0.2, (0.0, 0.0)),
     "wp": (0.2, (0.0, 0.0)),
     "rc": (0.3, (-20.0, 20.0)),
-    "rp": (0.3, (0.0, 10.0)),
+    "rp": (0.2, (0.0, 20.0)),
     "wt": (0.2, (-30.0, 0.0)),
 }
 CLOSING_EXTRA_DEG = 15.0
@@ -158,9 +163,9 @@ FITTED_CLOSED_POSTURES: dict[str, np.ndarray] = {
                     0.7469, -0.1047, 1.0472, 1.309, 0.9599, -0.1676, 1.0472, 1.309, 0.9599]),
     "rc": np.array([1.3624, 0.6272, -0.5697, 0.2489, 0.3733, 0.0873, 0.8611, 0.8092, 0.4628, 0.0131, 1.0169, 0.9594,
                     0.5764, -0.0873, 0.8727, 0.8203, 0.4712, -0.1396, 0.8727, 0.8203, 0.4712]),
-    "rp": np.array([1.309, 0.5378, -1.1793, 0.2807, 0.421, 0.0698, 1.0985, 0.9186, 0.5587, 0.0105, 1.0736, 0.8963,
-                    0.5417, -0.0698, 0.9858, 1.0618, 0.6056, -0.1117, 1.309, 1.4835, 0.8727]),
-    "wt": np.array([1.3647, 0.1745, 0.4508, 0.4816, 0.7224, 0.0349, 1.0472, 1.5708, 0.8727, 0.0052, 1.2217, 1.7453,
+    "rp": np.array([1.309, 0.8996, -1.1793, 0.333, 0.4995, 0.0698, 0.9796, 0.8107, 0.4729, 0.0105, 1.0006, 0.8299,
+                    0.4886, -0.0698, 0.8869, 0.9613, 0.515, -0.1117, 1.309, 1.4835, 0.8727]),
+    "wt": np.array([1.5647, 0.1745, 0.4508, 0.5816, 0.8724, 0.0349, 1.0472, 1.5708, 0.8727, 0.0052, 1.2217, 1.7453,
                     0.9599, -0.0349, 1.309, 1.8326, 1.0472, -0.0559, 1.3963, 1.8326, 1.0472]),
 }
 CLOSED_POSTURES: dict[str, np.ndarray] = {**GRASP_CLOSED_POSTURES, **FITTED_CLOSED_POSTURES}
