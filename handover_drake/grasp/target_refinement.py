@@ -146,7 +146,7 @@ def palm_points(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM) -> np.
     palm normal: with the capsules' radius, the palm's surface lies ``palm.depth`` in front."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     wrist = keypoints[WRIST]
-    t = np.linspace(0.0, 1.0, _PALM_GRID)
+    t = _spacing(1.0, _PALM_GRID)
     index, little = keypoints[KEYPOINT_INDEX["index_mcp"]], keypoints[KEYPOINT_INDEX["little_mcp"]]
     knuckles = index + np.outer(t, little - index)
     fan = wrist + t[:, None, None] * (knuckles[None, :, :] - wrist)
@@ -164,9 +164,17 @@ def palm_edge_points(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM) -
     across, forward, normal = R_WP.T
     index = keypoints[KEYPOINT_INDEX["index_mcp"]]
     radial = across if across.dot(index - keypoints[KEYPOINT_INDEX["little_mcp"]]) > 0.0 else -across
-    back = np.linspace(0.0, palm.edge_length, _EDGE_COLUMNS)[:, None, None] * -forward
-    out = np.linspace(0.0, palm.radial_extent, _EDGE_ROWS)[None, :, None] * radial
+    back = _spacing(palm.edge_length, _EDGE_COLUMNS)[:, None, None] * -forward
+    out = _spacing(palm.radial_extent, _EDGE_ROWS)[None, :, None] * radial
     return (index + back + out).reshape(-1, 3) + (palm.edge_depth - palm.edge_radius) * normal
+
+
+@cache
+def _spacing(stop: float, count: int) -> np.ndarray:
+    """``np.linspace(0.0, stop, count)``, read-only (made once)."""
+    steps = np.linspace(0.0, stop, count)
+    steps.flags.writeable = False
+    return steps
 
 
 def hand_model(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM) -> tuple[np.ndarray, np.ndarray]:
