@@ -133,11 +133,10 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
 @contextmanager
 def built_objects_frozen():
     """While in it, every object built before (the stations, the envs, the model) is out of
-    the cyclic garbage collector's view (``gc.freeze``, after a collection): they live for the
-    whole training, and the full collections that the envs' per-step info dicts trigger would
-    otherwise walk all of them (a fifth of PPO's time on the batched env,
-    benchmarks/train_speed.py); ``gc.unfreeze`` after."""
-    gc.collect()
+    the cyclic garbage collector's view (``gc.freeze``): they live for the whole training, and
+    the full collections that the envs' per-step info dicts trigger would otherwise walk all
+    of them (a fifth of PPO's time on the batched env, benchmarks/train_speed.py). After it
+    (``gc.unfreeze``) they are collected as before."""
     gc.freeze()
     try:
         yield
