@@ -26,7 +26,12 @@ HandoverDrake-v0:
     total_timesteps: 600000
     learning_rate: 1.0e-4
     n_steps: 128
-    batch_size: 256
+    # Minibatches of 512: 20 gradient steps per rollout rather than 40, PPO's updates (most of
+    # its time on the batched env) half as long. Chosen on validation seeds (default preset,
+    # `--batched 64`, seed 0; kinematic, 50 trials x 6, no shield): 99 % success, 1 % touching
+    # against 95 % / 5 % with 256 (docs/results/speeds.md). The stages below that were not
+    # retrained so keep 256.
+    batch_size: 512
     n_epochs: 10
     gamma: 0.98
     gae_lambda: 0.95
@@ -70,6 +75,7 @@ HandoverDrake-v0:
     total_timesteps: 60000
     learning_rate: 3.0e-5
     n_steps: 512
+    batch_size: 256
     imitation: null
     env: {fidelity: dynamic, terminate_on_contact: true, distance_scale: 0.02, receiver_clearance: 0.002}
     checkpoint_freq: 10000
@@ -83,6 +89,7 @@ HandoverDrake-v0:
     # than the margin plus 1 mm are redrawn. No behaviour cloning (it starts from a
     # policy); the curriculum starts stay.
     total_timesteps: 300000
+    batch_size: 256
     imitation: null
     env: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true, distance_scale: 0.02,
                  receiver_clearance: 0.003, touch_margin: 0.002}
@@ -97,6 +104,7 @@ HandoverDrake-v0:
     # (1-3 mm) are slower than a drifting hand, so the policy alone cannot follow it.
     init_from: shipped
     total_timesteps: 150000
+    batch_size: 256
     imitation: null
     env: {fidelity: kinematic, near_start_fraction: 0.5, terminate_on_contact: true, distance_scale: 0.02,
           receiver_clearance: 0.003, touch_margin: 0.002, observation: pose_velocity, follow_target: true,
@@ -111,6 +119,7 @@ HandoverDrake-v0:
     total_timesteps: 20000
     learning_rate: 3.0e-5
     n_steps: 512
+    batch_size: 256
     imitation: null
     env: {fidelity: dynamic, terminate_on_contact: true, distance_scale: 0.02, receiver_clearance: 0.002,
           observation: pose_velocity, follow_target: true, motion_mix: [static, reach, drift, hesitate, regrasp,
