@@ -8,6 +8,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from handover_drake.control.clearance_shield import (
     ClearanceShield,
     ClosePair,
+    hand_motion_over_step,
     shielded_pose,
 )
 from handover_drake.rl.envs.handover_env import HandoverEnv
@@ -51,6 +52,7 @@ def test_the_object_gives_way_to_a_hand_coming_at_it():
     toward = RigidTransform(X_WO.translation() + [0.003, 0.0, 0.0])
     assert shielded_pose(X_WO, toward, [_wall(0.004)], SHIELD, np.array([0.002, 0.0, 0.0])) is toward
     assert SHIELD.query_horizon(np.array([0.0, 0.003, 0.004])) == pytest.approx(SHIELD.horizon + 0.005)
+    np.testing.assert_allclose(hand_motion_over_step(np.array([0.0, 0.0, 0.03]), 0.1, 0.5), [0.0, 0.0, 0.006])
 
 
 def test_a_rotation_that_swings_a_point_into_the_hand_is_limited_too():

@@ -14,7 +14,10 @@ so that the clearance shrinks at most by the share ``rate`` of what is left abov
 ``margin`` per step, and a pair already within the margin may not come nearer. A moving
 receiver's hand moves by dh over the step, which changes phi by -n . dh: with ``hand_motion``
 the condition's right side gains n . dh, so the object gives way to a hand coming at it, and
-the pairs are looked for |dh| farther (``query_horizon``). Of the
+the pairs are looked for |dh| farther (``query_horizon``). The arm covers only a share of the
+way to its desired pose per step (``tuning.KINEMATIC_ARM_RESPONSE``, the dynamic arm's step
+response), so dh is the hand's motion over the step divided by that share
+(``hand_motion_over_step``); chosen on validation trials (docs/results/receiver_motion.md). Of the
 motions that satisfy every pair it takes the one nearest the commanded (dp_0, theta_0):
 min |dp - dp_0|^2 + (rotation_length |theta - theta_0|)^2, a quadratic program of 6
 variables solved by Drake's ``Solve``. For a still hand standing still always satisfies the
@@ -63,6 +66,14 @@ class ClearanceShield:
         if not (0 <= self.margin < self.horizon and 0 < self.rate <= 1 and self.rotation_length > 0):
             raise ValueError(f"clearance shield needs 0 <= margin < horizon, rate in (0, 1] and a positive "
                              f"rotation_length, got {self}")
+
+
+def hand_motion_over_step(v_WHand: np.ndarray, period: float, response: float) -> np.ndarray:
+    """The hand's motion (3, m) that a step's desired pose gives way to, for a hand moving at
+    ``v_WHand`` (3, m/s) over ``period`` s with an arm that covers the share ``response`` of the
+    way to its desired pose per step: v period / response, so that the object, not only its
+    desired pose, keeps ahead of the hand."""
+    return np.asarray(v_WHand, dtype=float) * (period / response)
 
 
 @dataclass(frozen=True)

@@ -39,10 +39,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from handover_drake.control.clearance_shield import (
     ClearanceShield,
     close_pairs,
+    hand_motion_over_step,
     shielded_pose,
 )
 from handover_drake.control.handover_observation import pose_from_free_body_state
 from handover_drake.geometry import rotation_about, rotation_from_vector, vector_length
+from handover_drake.tuning import KINEMATIC_ARM_RESPONSE
 
 ACTION_SIZE = 6
 CONTROL_PERIOD = 0.1  # s
@@ -119,7 +121,8 @@ class TwistCommand(LeafSystem):
     the context's parameter ``shield_active`` is on (the default): ``set_shield_active(context,
     False)`` turns it off when the receiver's hand closes on the object, which the shield
     would otherwise take for the robot closing in (the arm then follows the object). With
-    ``V_WT`` the shield gives way to the receiver's hand moving at that velocity.
+    ``V_WT`` the shield gives way to the receiver's hand moving at that velocity
+(``clearance_shield.hand_motion_over_step`` with the dynamic arm's step response).
     """
 
     def __init__(self, scales: TwistScales = TwistScales(), period: float = CONTROL_PERIOD,
@@ -154,7 +157,8 @@ class TwistCommand(LeafSystem):
         v_WT = self.GetInputPort("V_WT").Eval(context) if self._scales.follow_target else None
         X_WD = integrate_twist(X_WD, action, X_WT, X_WO, self._scales, v_WT)
         if self._shield is not None and context.get_numeric_parameter(self._shield_active)[0]:
-            hand_motion = np.zeros(3) if v_WT is None else v_WT * self._period
+            hand_motion = np.zeros(3) if v_WT is None else hand_motion_over_step(v_WT, self._period,
+                                                                                  KINEMATIC_ARM_RESPONSE)
             pairs = close_pairs(self.GetInputPort("query_object").Eval(context), self._human, self._robot,
                                 self._shield.query_horizon(hand_motion))
             X_WD = shielded_pose(X_WO, X_WD, pairs, self._shield, hand_motion)

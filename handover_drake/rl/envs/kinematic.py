@@ -32,6 +32,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from handover_drake.control.clearance_shield import (
     ClearanceShield,
     close_pairs,
+    hand_motion_over_step,
     shielded_pose,
 )
 from handover_drake.control.twist_command import CONTROL_PERIOD, TwistScales, integrate_twist
@@ -149,7 +150,7 @@ class KinematicHandover:
     def step(self, action) -> None:
         X_WD = integrate_twist(self._X_WD, action, self.X_WT, self.X_WO, self._scales, self.V_WT)
         if self._shield is not None:
-            hand_motion = self.V_WT * CONTROL_PERIOD
+            hand_motion = hand_motion_over_step(self.V_WT, CONTROL_PERIOD, self._response)
             pairs = close_pairs(self._query_port.Eval(self._context), self._human, self._shielded,
                                 self._shield.query_horizon(hand_motion))
             X_WD = shielded_pose(self.X_WO, X_WD, pairs, self._shield, hand_motion)
