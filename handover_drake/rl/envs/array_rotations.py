@@ -24,10 +24,13 @@ def quaternion_of_matrix(R: np.ndarray) -> np.ndarray:
     second = ~first & (m00 >= m11) & (m00 >= m22)
     third = ~first & ~second & (m11 >= m22)
     fourth = ~(first | second | third)
-    q[first] = np.stack([1.0 + trace, d21, d02, d10], axis=1)[first]
-    q[second] = np.stack([d21, 1.0 - (trace - 2 * m00), s01, s02], axis=1)[second]
-    q[third] = np.stack([d02, s01, 1.0 - (trace - 2 * m11), s12], axis=1)[third]
-    q[fourth] = np.stack([d10, s02, s12, 1.0 - (trace - 2 * m22)], axis=1)[fourth]
+    for rows, columns in ((first, (1.0 + trace, d21, d02, d10)),
+                          (second, (d21, 1.0 - (trace - 2 * m00), s01, s02)),
+                          (third, (d02, s01, 1.0 - (trace - 2 * m11), s12)),
+                          (fourth, (d10, s02, s12, 1.0 - (trace - 2 * m22)))):
+        if rows.any():  # most rotations take the first branch
+            for k, column in enumerate(columns):
+                q[rows, k] = column[rows]
     q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
     q[q[:, 0] < 0] *= -1.0
     return q

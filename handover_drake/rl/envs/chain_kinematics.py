@@ -37,7 +37,9 @@ class ChainKinematics:
                 raise ValueError(f"ChainKinematics: joint {joint.name()} is {joint.type_name()}, not revolute or weld")
             by_child[joint.child_body().index()] = joint
         # bodies in an order where each comes after its parent (world first)
-        self._steps = []  # (child index, parent index, R_PF, p_PF, axis or None, position index, R_MC, p_MC)
+        # (child index, parent index, R_PF, p_PF, axis or None, its cross-product matrix K and K^2, position index,
+        #  R_MC, p_MC)
+        self._steps = []
         order = {BodyIndex(0): 0}
         pending = [plant.get_body(BodyIndex(i)).index() for i in range(1, plant.num_bodies())]
         while pending:
@@ -54,10 +56,12 @@ class ChainKinematics:
                 if joint.type_name() == "weld":
                     X_PM = joint.frame_on_parent().GetFixedPoseInBodyFrame() @ joint.X_FM()
                     R_PF, p_PF = _pose(X_PM)
-                    axis, index = None, -1
+                    axis, K, index = None, None, -1
                 else:
                     axis, index = np.asarray(joint.revolute_axis(), dtype=float), joint.position_start()
-                self._steps.append((len(order), order[parent], R_PF, p_PF, axis, index, *_pose(X_MC)))
+                    K = _skew(axis)
+                self._steps.append((len(order), order[parent], R_PF, p_PF, axis, K, None if K is None else K @ K, index,
+                                    *_pose(X_MC)))
                 order[body] = len(order)
                 pending.remove(body)
                 progressed = True
@@ -77,18 +81,17 @@ class ChainKinematics:
         p = np.empty((n, len(self._order), 3))
         R[:, 0], p[:, 0] = np.eye(3), 0.0
         axes = []
-        for child, parent, R_PF, p_PF, axis, index, R_MC, p_MC in self._steps:
+        for child, parent, R_PF, p_PF, axis, K, K2, index, R_MC, p_MC in self._steps:
             R_P = R[:, parent].reshape(3 * n, 3)  # products with a constant matrix as one matrix product
             R_WF = (R_P @ R_PF).reshape(n, 3, 3)
             p_WF = p[:, parent] + (R_P @ p_PF).reshape(n, 3)
             if axis is None:
                 R_WM = R_WF
             else:  # Rodrigues: R_WF (I + sin K + (1 - cos) K^2), K the axis' cross-product matrix
-                K = _skew(axis)
                 R_F = R_WF.reshape(3 * n, 3)
                 angle = q[:, index, None, None]
                 R_WM = (R_WF + np.sin(angle) * (R_F @ K).reshape(n, 3, 3)
-                        + (1.0 - np.cos(angle)) * (R_F @ (K @ K)).reshape(n, 3, 3))
+                        + (1.0 - np.cos(angle)) * (R_F @ K2).reshape(n, 3, 3))
                 axes.append((child, (R_F @ axis).reshape(n, 3), p_WF, index))
             R_M = R_WM.reshape(3 * n, 3)
             R[:, child] = (R_M @ R_MC).reshape(n, 3, 3)
