@@ -4,9 +4,11 @@
         [--old-tree DIR] [--tiny]
 
 The default preset's hyperparameters, rollouts of 1,024 steps however many envs share
-them (``n_steps = 1024 / envs``), one env process and a new policy: for each number of
-envs in the training process (``vec_env: dummy``; 8 is the default preset), and with
-``--batched N`` for N slots of the batched env (``vec_env: batched``, ``HandoverDrakeBatched``),
+them (``n_steps = 1024 / envs``; the batched env as ``train --batched N`` runs it, at least
+``rl.config.MIN_SLOT_STEPS`` steps per slot: a longer rollout beyond 64 slots), one env
+process and a new policy: for each number of envs in the training process (``vec_env:
+dummy``; 8 is the default preset), and with ``--batched N`` for N slots of the batched env
+(``vec_env: batched``, ``HandoverDrakeBatched``),
 ``PPO.learn`` over ``--steps`` steps (the batched env: at least 2 episodes of 100 steps
 per slot), rollouts and updates together, without callbacks.
 Station construction is excluded (the stations of all topologies are built first, and one
@@ -64,6 +66,10 @@ def steps_per_second(vec_env: str, envs: int, steps: int) -> tuple[float, float]
 
     torch.set_num_threads(1)
     config = dataclasses.replace(load_preset("default"), n_envs=envs, vec_env=vec_env, n_steps=ROLLOUT // envs)
+    if vec_env == "batched":  # as train --batched N: at least MIN_SLOT_STEPS steps per slot and rollout
+        from handover_drake.rl.config import batched_config
+
+        config = batched_config(config, envs)
     env = VecNormalize(make_vec_env(config, envs), gamma=config.gamma)
     try:
         for topology in config.env.topologies:  # build every station now, outside the timing
@@ -71,12 +77,13 @@ def steps_per_second(vec_env: str, envs: int, steps: int) -> tuple[float, float]
         with tempfile.TemporaryDirectory() as run_dir:
             model = _new_model(config, env, Path(run_dir))
             model.learn(total_timesteps=ROLLOUT)  # one untimed rollout and update
+            before = model.num_timesteps
             # as train learns (the older code's train had no built_objects_frozen)
             frozen = getattr(training, "built_objects_frozen", contextlib.nullcontext)
             with frozen():
                 started, cpu_started = time.perf_counter(), time.process_time()
                 model.learn(total_timesteps=steps, reset_num_timesteps=False)
-            done = model.num_timesteps - ROLLOUT
+            done = model.num_timesteps - before
             return done / (time.perf_counter() - started), done / (time.process_time() - cpu_started)
     finally:
         env.close()
@@ -195,6 +202,8 @@ def main() -> None:
         return
     if any(n < 1 or ROLLOUT % n for n in args.envs + args.batched):
         parser.error(f"--envs, --batched: each a divisor of {ROLLOUT}, got {args.envs + args.batched}")
+    from handover_drake.rl.config import MIN_SLOT_STEPS
+
     tree = args.old_tree or str(Path(__file__).resolve().parents[1])
     configurations = [("dummy", n) for n in args.envs] + [("batched", n) for n in args.batched]
     rates = {configuration: [] for configuration in configurations}
@@ -214,7 +223,8 @@ def main() -> None:
         wall, cpu = np.median(np.array(measured), axis=0)
         walls = [w for w, _ in measured]
         medians.append((vec_env, envs, wall, cpu))
-        print(f"{vec_env:>8} {envs:>4} {ROLLOUT // envs:>7} {wall:>9.0f} {f'{min(walls):.0f}-{max(walls):.0f}':>11} "
+        n_steps = ROLLOUT // envs if vec_env == "dummy" else max(MIN_SLOT_STEPS, ROLLOUT // envs)
+        print(f"{vec_env:>8} {envs:>4} {n_steps:>7} {wall:>9.0f} {f'{min(walls):.0f}-{max(walls):.0f}':>11} "
               f"{cpu:>12.0f} {600000 / wall / 60:>19.1f}")
     base_wall, base_cpu = medians[0][2:]
     print(f"summary ({args.repeats} run(s), medians, PPO.learn steps/s wall / CPU): "

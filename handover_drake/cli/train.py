@@ -59,10 +59,9 @@ before, the last with --ship (README, "Everyday commands"); --pipeline ROOT runs
 The following policy (shipped_following) is following -> following_dynamic: --pipeline ROOT
 --policy shipped_following runs the two.
 --batched N trains a kinematic preset on N slots of the batched env (HandoverDrakeBatched,
-rl/envs/batched.py: the same episodes as the single env, stepped as arrays). Use N = 64: the
-rollout keeps the preset's steps, each slot its share (the default preset: 1,024 / N), and
-the default preset on 128 or 256 slots (8 or 4 steps a slot) collapses (kinematic
-validation 0 %; docs/results/speeds.md).
+rl/envs/batched.py: the same episodes as the single env, stepped as arrays). The rollout
+keeps the preset's steps, but at least 16 per slot (the default preset with 8 or 4 a slot
+collapsed), so N > 64 lengthens it; N = 64 and 128 were validated (docs/results/speeds.md).
 --test shrinks any preset to seconds (a smoke test: its policy is untrained).
 Writes into the run folder: config.yml, command.txt, the models (best_model.zip, model.zip,
 pretrained.zip: the behaviour clone) with their statistics (*vecnormalize.pkl), checkpoints/,

@@ -150,11 +150,17 @@ def test_config(config: TrainConfig) -> TrainConfig:
 
 def batched_config(config: TrainConfig, n_envs: int) -> TrainConfig:
     """``config`` on ``n_envs`` slots of the batched env (``vec_env: batched``), with the
-    same steps per PPO rollout (``n_envs * n_steps``, at least one per slot), and its
-    evaluations' episodes all run at once (``n_eval_envs = n_eval_episodes``: each slot of
-    the evaluation's batched env runs one of them)."""
-    return config.replace(vec_env="batched", n_envs=n_envs, n_steps=max(1, config.n_envs * config.n_steps // n_envs),
-                          n_eval_envs=config.n_eval_episodes)
+    same steps per PPO rollout (``n_envs * n_steps``) but at least ``MIN_SLOT_STEPS`` per
+    slot (a longer rollout on more slots), and its evaluations' episodes all run at once
+    (``n_eval_envs = n_eval_episodes``: each slot of the evaluation's batched env runs one)."""
+    n_steps = max(MIN_SLOT_STEPS, config.n_envs * config.n_steps // n_envs)
+    return config.replace(vec_env="batched", n_envs=n_envs, n_steps=n_steps, n_eval_envs=config.n_eval_episodes)
+
+
+# Each slot's steps per rollout at the least: the default preset on 128 slots with 8 steps each
+# (its 1,024-step rollout) collapsed in kinematic validation (0 %), with 16 (a rollout of 2,048)
+# it scored 98 % (docs/results/speeds.md; 64 slots keep the preset's 16).
+MIN_SLOT_STEPS = 16
 
 
 def resolve_run_dir(run_dir) -> Path:
