@@ -1,7 +1,7 @@
 """The camera in the loop: its real-time factor, the filtered target's error per motion kind, regrasps.
 
     python benchmarks/camera_loop.py [--trials 1] [--motions static reach ...] [--topologies wc ...]
-        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--profile] [--policy shipped] [--tiny]
+        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--hidden-velocity-time S] [--profile] [--policy shipped] [--tiny]
 
 Scenario ``handover_camera_loop`` (``station.camera_loop``: the camera at 10 frames per second,
 keypoints -> topology evidence -> target -> filter every frame), one core.
@@ -18,7 +18,7 @@ keypoints -> topology evidence -> target -> filter every frame), one core.
    step the filtered target ``target.X_WT`` and the frame's own estimate ``target.X_WT_measured``
    are compared with the true target of the moving hand (``station.receiver_target.target_of_hand_at``):
    the median and the 90th percentile of the position error (mm), the share of steps the filter
-   predicted without a measurement (occluded), the median error of the filter's velocity
+   predicted without a measurement (occluded), the 90th percentile of the error of the filter's velocity
    ``target.velocity`` against the hand's (``ReceiverPath.velocity``; cm/s) on steps it measured
    and on steps it predicted (hidden), the loop's real-time factor on CPU time (policy,
    shield, camera and plant, the closing and the hold included); for ``regrasp`` trials whose grasp changed, whether the station's
@@ -30,6 +30,7 @@ keypoints -> topology evidence -> target -> filter every frame), one core.
 
 import argparse
 import cProfile
+import dataclasses
 import os
 import pstats
 import time
@@ -59,10 +60,13 @@ from handover_drake.trials.seeds import seed_range, trial_seed  # noqa: E402
 SCENARIO = "handover_camera_loop"
 
 
-def _scenario(kind: str, topology: str, camera_size=None):
+def _scenario(kind: str, topology: str, camera_size=None, hidden_velocity_time=None):
     """The scenario with the hand on a ``kind`` path; ``camera_size`` (width, height) resizes the
-    loop's camera (its field of view kept)."""
+    loop's camera (its field of view kept); ``hidden_velocity_time`` replaces the target filter's."""
     scenario = LoadScenario(scenario_name=SCENARIO).replace(topology=topology, receiver_motion=ReceiverMotion(kind=kind))
+    if hidden_velocity_time is not None:
+        scenario.camera_loop.filter = dataclasses.replace(scenario.camera_loop.filter,
+                                                          hidden_velocity_time=hidden_velocity_time)
     if camera_size is not None:
         camera = scenario.cameras[scenario.keypoints_camera]
         camera.width, camera.height = camera_size
@@ -77,9 +81,9 @@ def _errors(station, station_context, path) -> tuple[float, float]:
                                       - X_true.translation())) for port in ("target.X_WT", "target.X_WT_measured"))
 
 
-def station_alone(seconds: float, seed: int, camera_size=None) -> dict:
+def station_alone(seconds: float, seed: int, camera_size=None, hidden_velocity_time=None) -> dict:
     """The camera-in-the-loop station, robot still, hand on a mixed path: real-time factor and errors."""
-    scenario = _scenario("mixed", "wc", camera_size)
+    scenario = _scenario("mixed", "wc", camera_size, hidden_velocity_time)
     station = MakeHandoverStation(scenario)
     simulator = Simulator(station)
     context = simulator.get_mutable_context()
@@ -103,9 +107,10 @@ def station_alone(seconds: float, seed: int, camera_size=None) -> dict:
             "frame_mm": 1000 * np.median(frame)}
 
 
-def handover(kind: str, topology: str, seed: int, policy, shield, camera_size=None) -> dict:
+def handover(kind: str, topology: str, seed: int, policy, shield, camera_size=None,
+             hidden_velocity_time=None) -> dict:
     """One handover with the camera in the loop; its errors, occlusion share, real-time factor."""
-    scenario = _scenario(kind, topology, camera_size)
+    scenario = _scenario(kind, topology, camera_size, hidden_velocity_time)
     station = MakeHandoverStation(scenario)
     moving = MovingHand.draw(scenario, seed, CLOSING_HAND_SPEED)
     errors, occluded, velocity_errors, end = [], [], [], [0.0]
@@ -131,10 +136,10 @@ def handover(kind: str, topology: str, seed: int, policy, shield, camera_size=No
             "new_grasp_seen": changed and outcome.recognized_topology == moving.path.grasps[-1][1]}
 
 
-def _median_cm(results, key: str) -> float:
-    """The median (cm/s) of the trials' ``key`` speeds (NaN where none)."""
+def _p90_cm(results, key: str) -> float:
+    """The 90th percentile (cm/s) of the trials' ``key`` speeds (NaN where none)."""
     values = np.concatenate([r[key] for r in results])
-    return 100 * float(np.median(values)) if len(values) else float("nan")
+    return 100 * float(np.percentile(values, 90)) if len(values) else float("nan")
 
 
 def main() -> None:
@@ -150,6 +155,9 @@ def main() -> None:
     parser.add_argument("--camera-size", type=int, nargs=2, metavar=("WIDTH", "HEIGHT"),
                         help="the loop camera's image size in pixels, its field of view kept (default: the "
                              "scenario's, 320 240)")
+    parser.add_argument("--hidden-velocity-time", type=float, metavar="SECONDS",
+                        help="the target filter's velocity e-folding time while it predicts without a "
+                             "measurement (inf: constant; default: the scenario's)")
     parser.add_argument("--profile", action="store_true",
                         help="profile the station alone (cProfile on CPU time) and print its 15 costliest functions")
     add_policy_argument(parser)
@@ -157,6 +165,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.trials < 0 or args.station_seconds <= 0:
         parser.error("--trials must be >= 0 and --station-seconds > 0")
+    if args.hidden_velocity_time is not None and not args.hidden_velocity_time > 0:
+        parser.error(f"--hidden-velocity-time must be > 0 (inf: constant), got {args.hidden_velocity_time}")
     if args.camera_size is not None and min(args.camera_size) < 16:
         parser.error(f"--camera-size must be at least 16 x 16 pixels, got {args.camera_size}")
     if args.tiny:
@@ -167,11 +177,12 @@ def main() -> None:
         parser.error(f"--policy {args.policy}: {error}")
     size = "x".join(map(str, args.camera_size)) if args.camera_size else "320x240"
     print(f"{SCENARIO}: camera at 10 frames per second, {size} pixels, one core; {seed_range(args.seed, max(args.trials, 1))} seeds "
-          f"(base {args.seed}); policy {policy.name}")
+          f"(base {args.seed}); policy {policy.name}; the filter's hidden velocity time "
+          f"{_scenario('static', 'wc', None, args.hidden_velocity_time).camera_loop.filter.hidden_velocity_time:g} s")
     profile = cProfile.Profile(time.process_time) if args.profile else None
     if profile:
         profile.enable()
-    alone = station_alone(args.station_seconds, args.seed, args.camera_size)
+    alone = station_alone(args.station_seconds, args.seed, args.camera_size, args.hidden_velocity_time)
     if profile:
         profile.disable()
         print("station alone, profiled (CPU seconds, the profiler's overhead included):")
@@ -184,11 +195,12 @@ def main() -> None:
         shield = ClearanceShield(margin=SHIELD_MARGIN)
         print(f"handovers: {policy.name} behind the {1000 * SHIELD_MARGIN:g} mm shield, {args.trials} per topology")
         print(f"{'motion':<9} {'trials':>6} {'success':>8} {'filtered mm p50/p90':>20} {'frame mm p50/p90':>17} "
-              f"{'occluded':>9} {'velocity err cm/s seen/hidden':>30} {'loop RTF':>9}  statuses")
+              f"{'occluded':>9} {'velocity err p90 cm/s seen/hidden':>26} {'loop RTF':>9}  statuses")
         regrasps = []
         for kind in args.motions:
             trials = [(topology, i) for topology in args.topologies for i in range(args.trials)]
-            results = [handover(kind, topology, trial_seed(args.seed, topology, i), policy, shield, args.camera_size)
+            results = [handover(kind, topology, trial_seed(args.seed, topology, i), policy, shield, args.camera_size,
+                                args.hidden_velocity_time)
                        for topology, i in tqdm(trials, desc=f"{kind} handovers", unit="trial", leave=False)]
             filtered = np.concatenate([r["filtered"] for r in results])
             frame = np.concatenate([r["frame"] for r in results])
@@ -197,7 +209,7 @@ def main() -> None:
                   f"{1000 * np.median(filtered):>9.1f}/{1000 * np.percentile(filtered, 90):<10.1f}"
                   f"{1000 * np.median(frame):>7.1f}/{1000 * np.percentile(frame, 90):<9.1f}"
                   f"{100 * np.mean([r['occluded'] for r in results]):>8.1f}% "
-                  f"{_median_cm(results, 'velocity_seen'):>20.1f}/{_median_cm(results, 'velocity_hidden'):<9.1f}"
+                  f"{_p90_cm(results, 'velocity_seen'):>23.1f}/{_p90_cm(results, 'velocity_hidden'):<9.1f}"
                   f"{np.mean([r['rtf'] for r in results]):>8.2f}x  "
                   + ", ".join(f"{status.name.lower()} {count}" for status, count in
                               sorted(Counter(r["status"] for r in results).items(), key=lambda item: item[0].name)))

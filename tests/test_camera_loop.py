@@ -88,6 +88,24 @@ def test_the_filter_predicts_through_an_occlusion_gap_with_growing_uncertainty()
     assert run.output("occluded")[0] == 0.0 and run.output("uncertainty")[0] < gap[-1]
 
 
+def test_with_a_hidden_velocity_time_the_velocity_decays_through_the_gap_and_the_prediction_stops():
+    """``hidden_velocity_time`` 0.3 s: through a hidden gap the velocity falls by exp(-0.1 / 0.3) a
+    frame and the predicted target comes to rest within 0.3 s of travel of the last frame seen."""
+    velocity = np.array([0.05, 0.0, -0.02])
+    run = FilterRun(TargetFilterConfig(hidden_velocity_time=0.3))
+    for k in range(15):
+        run.frame(k, RigidTransform(X_WWAIT.rotation(), X_WWAIT.translation() + velocity * k * PERIOD), 1.0)
+    last_seen, speeds = np.array(run.output("X_WT").translation()), [np.linalg.norm(run.output("velocity")[3:])]
+    for k in range(15, 35):
+        run.frame(k, RigidTransform(np.full(3, np.nan)), 0.0)
+        speeds.append(np.linalg.norm(run.output("velocity")[3:]))
+    np.testing.assert_allclose(np.array(speeds[1:]) / speeds[:-1], np.exp(-PERIOD / 0.3), rtol=1e-5)
+    travel = np.linalg.norm(run.output("X_WT").translation() - last_seen)
+    assert 0.9 * 0.3 * speeds[0] < travel < 0.3 * speeds[0], (travel, speeds[0])
+    with pytest.raises(ValueError, match="hidden_velocity_time must be > 0"):
+        TargetFilterConfig(hidden_velocity_time=0.0).validate()
+
+
 def test_a_low_confidence_frame_is_no_measurement_and_an_outlier_is_rejected_until_it_persists():
     config = TargetFilterConfig(acceleration=0.2, reacquire_frames=3)  # a hand known to move slowly
     run = FilterRun(config)

@@ -11,7 +11,8 @@ Kirubarajan 2001, "Estimation with Applications to Tracking and Navigation", Wil
   multiplicative filter: e is folded into R after every update) and the angular velocity w.
 
 A frame whose ``confidence`` is below ``min_confidence`` is not a measurement: the filter
-predicts through it and its covariance grows. An accepted frame's measurement noise is the
+predicts through it and its covariance grows (its velocities decaying with the config's
+``hidden_velocity_time``: a hidden hand that keeps moving at first and then stops). An accepted frame's measurement noise is the
 config's divided by its confidence. A measurement whose innovation lies beyond the chi-square
 ``innovation_gate`` (3 degrees of freedom) is rejected as an outlier, unless ``reacquire_frames``
 frames in a row were: then the filter starts again at the measurement. A change of the
@@ -43,7 +44,9 @@ class TargetFilterConfig:
     ``initial_angular_speed`` (rad/s): the velocity's standard deviation when the filter
     starts; ``min_confidence``: frames below it are no measurement; ``innovation_gate``: the
     chi-square bound of an accepted innovation (0: no gate); ``reacquire_frames``: rejected
-    frames in a row after which the filter starts again at the measurement. ``acceleration``
+    frames in a row after which the filter starts again at the measurement;
+    ``hidden_velocity_time`` (s): the e-folding time of the velocities while the filter predicts
+    without a measurement (inf: they stay as they were). ``acceleration``
     0.5 was chosen among 0.25-2 on validation draws of reach paths (seeds 100-104) measured with
     1 mm of noise (the rendered detector's at the waiting hand): the smallest that follows a
     reach to within 1 cm half-way between frames (9 mm; 0.25: 18 mm), its speed estimate of the
@@ -60,6 +63,7 @@ class TargetFilterConfig:
     min_confidence: float = 0.3
     innovation_gate: float = CHI2_3DOF_999
     reacquire_frames: int = 3
+    hidden_velocity_time: float = float("inf")
 
     def validate(self) -> "TargetFilterConfig":
         """Raises ValueError naming the first setting that makes no sense; returns self."""
@@ -71,20 +75,34 @@ class TargetFilterConfig:
             raise ValueError(f"target filter: min_confidence must be in [0, 1], got {self.min_confidence}")
         if self.innovation_gate < 0:
             raise ValueError(f"target filter: innovation_gate must be >= 0 (0: no gate), got {self.innovation_gate}")
+        if not self.hidden_velocity_time > 0:
+            raise ValueError(f"target filter: hidden_velocity_time must be > 0 (inf: constant), got "
+                             f"{self.hidden_velocity_time}")
         if self.reacquire_frames < 1:
             raise ValueError(f"target filter: reacquire_frames must be >= 1, got {self.reacquire_frames}")
         return self
 
 
+def carried(dt: float, rate_time: float) -> tuple[float, float]:
+    """(the share of the rate kept after ``dt``, the displacement per unit of the rate over ``dt``)
+    of a rate that decays with the e-folding time ``rate_time`` (s; inf: a constant rate)."""
+    if not np.isfinite(rate_time):
+        return 1.0, dt
+    kept = float(np.exp(-dt / rate_time))
+    return kept, rate_time * (1.0 - kept)
+
+
 def constant_velocity_step(x: np.ndarray, P: np.ndarray, dt: float, spectral_density: float,
                            z: np.ndarray | None = None, noise_std: float = 0.0,
-                           gate: float = 0.0) -> tuple[np.ndarray, np.ndarray, bool]:
+                           gate: float = 0.0, rate_time: float = np.inf) -> tuple[np.ndarray, np.ndarray, bool]:
     """One prediction over ``dt`` of the 3-D constant-velocity model (x = [position (3), rate (3)],
-    covariance ``P`` 6x6, white-noise acceleration of ``spectral_density``), then, given a
-    measurement ``z`` of the position with ``noise_std``, its update unless its normalised
-    innovation exceeds ``gate`` (> 0). Returns (x, P, whether ``z`` was accepted)."""
+    covariance ``P`` 6x6, white-noise acceleration of ``spectral_density``; with a finite
+    ``rate_time`` the rate decays towards zero, ``carried``), then, given a measurement ``z`` of
+    the position with ``noise_std``, its update unless its normalised innovation exceeds ``gate``
+    (> 0). Returns (x, P, whether ``z`` was accepted)."""
     I3 = np.eye(3)
-    F = np.block([[I3, dt * I3], [np.zeros((3, 3)), I3]])
+    kept, displacement = carried(dt, rate_time)
+    F = np.block([[I3, displacement * I3], [np.zeros((3, 3)), kept * I3]])
     Q = spectral_density ** 2 * np.block([[dt ** 3 / 3 * I3, dt ** 2 / 2 * I3], [dt ** 2 / 2 * I3, dt * I3]])
     x, P = F @ x, F @ P @ F.T + Q
     if z is None:
@@ -168,13 +186,14 @@ class TargetPoseFilter(LeafSystem):
         gate = c.innovation_gate
         scale = 1.0 / np.sqrt(confidence) if usable else 1.0
         R = RotationMatrix(s[_R].reshape(3, 3))
+        rate_time = np.inf if usable else c.hidden_velocity_time
         x_p, P_p, accepted_p = constant_velocity_step(
             np.concatenate([s[_P], s[_V]]), s[_COV_P].reshape(6, 6), dt, c.acceleration,
-            X_meas.translation() if usable else None, c.position_noise * scale, gate)
+            X_meas.translation() if usable else None, c.position_noise * scale, gate, rate_time)
         z_R = _rotation_vector(X_meas.rotation() @ R.inverse()) if usable else None
         x_r, P_r, accepted_r = constant_velocity_step(
             np.concatenate([np.zeros(3), s[_W]]), s[_COV_R].reshape(6, 6), dt, c.angular_acceleration,
-            z_R, c.orientation_noise * scale, gate)
+            z_R, c.orientation_noise * scale, gate, rate_time)
         outlier = usable and not (accepted_p and accepted_r)
         if outlier and s[_REJECTED] + 1 >= c.reacquire_frames:  # the hand is elsewhere: start again there
             self._start(s, t, X_meas, topology, s[_V])
@@ -183,9 +202,9 @@ class TargetPoseFilter(LeafSystem):
         s[_REJECTED] = s[_REJECTED] + 1 if outlier else 0.0
         if outlier:  # the prediction alone, for both parts
             x_p, P_p, _ = constant_velocity_step(np.concatenate([s[_P], s[_V]]), s[_COV_P].reshape(6, 6), dt,
-                                                 c.acceleration)
+                                                 c.acceleration, rate_time=c.hidden_velocity_time)
             x_r, P_r, _ = constant_velocity_step(np.concatenate([np.zeros(3), s[_W]]), s[_COV_R].reshape(6, 6), dt,
-                                                 c.angular_acceleration)
+                                                 c.angular_acceleration, rate_time=c.hidden_velocity_time)
         s[_T], s[_P], s[_V] = t, x_p[:3], x_p[3:]
         s[_R] = (rotation_from_vector(x_r[:3]) @ R).matrix().reshape(-1)
         s[_W], s[_COV_P], s[_COV_R] = x_r[3:], P_p.reshape(-1), P_r.reshape(-1)
@@ -203,12 +222,14 @@ class TargetPoseFilter(LeafSystem):
         if s[_STARTED] == 0.0:
             output.set_value(self._measured.Eval(context))
             return
-        R = rotation_from_vector(s[_W] * dt) @ RotationMatrix(s[_R].reshape(3, 3))
-        output.set_value(RigidTransform(R, s[_P] + dt * s[_V]))
+        _, displacement = carried(dt, np.inf if s[_MEASURED] else self._config.hidden_velocity_time)
+        R = rotation_from_vector(s[_W] * displacement) @ RotationMatrix(s[_R].reshape(3, 3))
+        output.set_value(RigidTransform(R, s[_P] + displacement * s[_V]))
 
     def _calc_velocity(self, context: Context, output: BasicVector) -> None:
-        s, _ = self._state_now(context)
-        output.SetFromVector(np.concatenate([s[_W], s[_V]]))
+        s, dt = self._state_now(context)
+        kept, _ = carried(dt, np.inf if s[_MEASURED] else self._config.hidden_velocity_time)
+        output.SetFromVector(kept * np.concatenate([s[_W], s[_V]]))
 
     def _calc_uncertainty(self, context: Context, output: BasicVector) -> None:
         s, dt = self._state_now(context)
