@@ -1,7 +1,7 @@
 """The camera in the loop: its real-time factor, the filtered target's error per motion kind, regrasps.
 
     python benchmarks/camera_loop.py [--trials 1] [--motions static reach ...] [--topologies wc ...]
-        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--hidden-velocity-time S] [--profile] [--policy shipped] [--tiny]
+        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--hidden-velocity-time S] [--robot-margin-px 4|none] [--profile] [--policy shipped] [--tiny]
 
 Scenario ``handover_camera_loop`` (``station.camera_loop``: the camera at 10 frames per second,
 keypoints -> topology evidence -> target -> filter every frame), one core.
@@ -60,16 +60,18 @@ from handover_drake.trials.seeds import seed_range, trial_seed  # noqa: E402
 SCENARIO = "handover_camera_loop"
 
 
-def _scenario(kind: str, topology: str, camera_size=None, hidden_velocity_time=None):
-    """The scenario with the hand on a ``kind`` path; ``camera_size`` (width, height) resizes the
-    loop's camera (its field of view kept); ``hidden_velocity_time`` replaces the target filter's."""
+def _scenario(kind: str, topology: str, settings=None):
+    """The scenario with the hand on a ``kind`` path and the loop ``settings`` of the command line
+    (``main``'s ``camera_size``, ``hidden_velocity_time``, ``robot_margin_px``; None: the scenario's)."""
     scenario = LoadScenario(scenario_name=SCENARIO).replace(topology=topology, receiver_motion=ReceiverMotion(kind=kind))
-    if hidden_velocity_time is not None:
-        scenario.camera_loop.filter = dataclasses.replace(scenario.camera_loop.filter,
-                                                          hidden_velocity_time=hidden_velocity_time)
-    if camera_size is not None:
+    loop = scenario.camera_loop
+    if settings is not None and settings.hidden_velocity_time is not None:
+        loop.filter = dataclasses.replace(loop.filter, hidden_velocity_time=settings.hidden_velocity_time)
+    if settings is not None and settings.robot_margin_px is not None:
+        loop.robot_margin_px = None if settings.robot_margin_px == "none" else int(settings.robot_margin_px)
+    if settings is not None and settings.camera_size is not None:
         camera = scenario.cameras[scenario.keypoints_camera]
-        camera.width, camera.height = camera_size
+        camera.width, camera.height = settings.camera_size
     return scenario
 
 
@@ -81,9 +83,9 @@ def _errors(station, station_context, path) -> tuple[float, float]:
                                       - X_true.translation())) for port in ("target.X_WT", "target.X_WT_measured"))
 
 
-def station_alone(seconds: float, seed: int, camera_size=None, hidden_velocity_time=None) -> dict:
+def station_alone(seconds: float, seed: int, settings=None) -> dict:
     """The camera-in-the-loop station, robot still, hand on a mixed path: real-time factor and errors."""
-    scenario = _scenario("mixed", "wc", camera_size, hidden_velocity_time)
+    scenario = _scenario("mixed", "wc", settings)
     station = MakeHandoverStation(scenario)
     simulator = Simulator(station)
     context = simulator.get_mutable_context()
@@ -107,10 +109,9 @@ def station_alone(seconds: float, seed: int, camera_size=None, hidden_velocity_t
             "frame_mm": 1000 * np.median(frame)}
 
 
-def handover(kind: str, topology: str, seed: int, policy, shield, camera_size=None,
-             hidden_velocity_time=None) -> dict:
+def handover(kind: str, topology: str, seed: int, policy, shield, settings=None) -> dict:
     """One handover with the camera in the loop; its errors, occlusion share, real-time factor."""
-    scenario = _scenario(kind, topology, camera_size, hidden_velocity_time)
+    scenario = _scenario(kind, topology, settings)
     station = MakeHandoverStation(scenario)
     moving = MovingHand.draw(scenario, seed, CLOSING_HAND_SPEED)
     errors, occluded, velocity_errors, end = [], [], [], [0.0]
@@ -158,6 +159,9 @@ def main() -> None:
     parser.add_argument("--hidden-velocity-time", type=float, metavar="SECONDS",
                         help="the target filter's velocity e-folding time while it predicts without a "
                              "measurement (inf: constant; default: the scenario's)")
+    parser.add_argument("--robot-margin-px", metavar="PIXELS|none",
+                        help="a frame with a keypoint this near the robot's pixels is no measurement (none: such "
+                             "frames count; default: the scenario's)")
     parser.add_argument("--profile", action="store_true",
                         help="profile the station alone (cProfile on CPU time) and print its 15 costliest functions")
     add_policy_argument(parser)
@@ -167,6 +171,8 @@ def main() -> None:
         parser.error("--trials must be >= 0 and --station-seconds > 0")
     if args.hidden_velocity_time is not None and not args.hidden_velocity_time > 0:
         parser.error(f"--hidden-velocity-time must be > 0 (inf: constant), got {args.hidden_velocity_time}")
+    if args.robot_margin_px not in (None, "none") and not (args.robot_margin_px.isdigit()):
+        parser.error(f"--robot-margin-px must be a number of pixels >= 0 or none, got {args.robot_margin_px}")
     if args.camera_size is not None and min(args.camera_size) < 16:
         parser.error(f"--camera-size must be at least 16 x 16 pixels, got {args.camera_size}")
     if args.tiny:
@@ -175,14 +181,15 @@ def main() -> None:
         policy = load_trained_policy(args.policy)
     except (FileNotFoundError, ValueError) as error:
         parser.error(f"--policy {args.policy}: {error}")
+    loop = _scenario("static", "wc", args).camera_loop
     size = "x".join(map(str, args.camera_size)) if args.camera_size else "320x240"
     print(f"{SCENARIO}: camera at 10 frames per second, {size} pixels, one core; {seed_range(args.seed, max(args.trials, 1))} seeds "
           f"(base {args.seed}); policy {policy.name}; the filter's hidden velocity time "
-          f"{_scenario('static', 'wc', None, args.hidden_velocity_time).camera_loop.filter.hidden_velocity_time:g} s")
+          f"{loop.filter.hidden_velocity_time:g} s, robot margin {loop.robot_margin_px} px")
     profile = cProfile.Profile(time.process_time) if args.profile else None
     if profile:
         profile.enable()
-    alone = station_alone(args.station_seconds, args.seed, args.camera_size, args.hidden_velocity_time)
+    alone = station_alone(args.station_seconds, args.seed, args)
     if profile:
         profile.disable()
         print("station alone, profiled (CPU seconds, the profiler's overhead included):")
@@ -199,8 +206,7 @@ def main() -> None:
         regrasps = []
         for kind in args.motions:
             trials = [(topology, i) for topology in args.topologies for i in range(args.trials)]
-            results = [handover(kind, topology, trial_seed(args.seed, topology, i), policy, shield, args.camera_size,
-                                args.hidden_velocity_time)
+            results = [handover(kind, topology, trial_seed(args.seed, topology, i), policy, shield, args)
                        for topology, i in tqdm(trials, desc=f"{kind} handovers", unit="trial", leave=False)]
             filtered = np.concatenate([r["filtered"] for r in results])
             frame = np.concatenate([r["frame"] for r in results])

@@ -176,6 +176,8 @@ def test_the_first_evidence_sets_the_topology_and_uncertain_holds_until_then():
     ("{camera_loop: {enabled: true, filter: {position_noise: 0}}}", "camera_loop.target filter: position_noise"),
     ("{camera_loop: {enabled: true, filter: {min_confidence: 2}}}", "min_confidence must be in"),
     ("{camera_loop: {enabled: true, filter: {reacquire_frames: 0}}}", "reacquire_frames"),
+    ("{camera_loop: {enabled: true, filter: {hidden_velocity_time: 0}}}", "hidden_velocity_time must be > 0"),
+    ("{camera_loop: {enabled: true, robot_margin_px: -1}}", "robot_margin_px must be >= 0 or null"),
     ("{target_from_keypoints: false}", "camera_loop needs keypoints_camera"),
 ])
 def test_bad_camera_loop_settings_are_refused_clearly(text, message):

@@ -42,8 +42,9 @@ class HandKeypointDetector(LeafSystem):
     before the detection, so that nothing of the robot is taken for the hand (the held ball
     is skin-coloured), while the depth image keeps them (they still occlude the hand). The
     robot hiding the hand is detected too: a frame in which any of the last found keypoints
-    lies within ``ROBOT_MARGIN_PX`` pixels of a robot pixel has confidence 0 (no measurement:
-    with the robot at the hand, a fit's fingers went 2-5 cm wrong at a good RMS).
+    lies within ``robot_margin_px`` pixels (default ``ROBOT_MARGIN_PX``; None: no such rule) of a
+    robot pixel has confidence 0 (no measurement: with the robot at the hand, a fit on the skin
+    colour's segmentation put the fingers 2-5 cm wrong at a good RMS).
 
     ``hand_labels`` (the render labels of the hand's bodies; needs ``self_labels`` and a backend
     with ``detect_pixels``, the rendered detector) segments the hand by its labels instead of its
@@ -52,7 +53,7 @@ class HandKeypointDetector(LeafSystem):
 
     def __init__(self, backend: HandKeypointDetectorBackend, intrinsics: CameraIntrinsics, period_s: float,
                  X_BC: RigidTransform = RigidTransform(), X_WHand: RigidTransform | None = None,
-                 self_labels=(), hand_labels=()):
+                 self_labels=(), hand_labels=(), robot_margin_px: int | None = ROBOT_MARGIN_PX):
         super().__init__()
         if period_s <= 0:
             raise ValueError(f"period_s must be positive, got {period_s}")
@@ -63,6 +64,9 @@ class HandKeypointDetector(LeafSystem):
         self._intrinsics = intrinsics
         self._X_BC = X_BC
         self._X_WHand = X_WHand
+        if robot_margin_px is not None and robot_margin_px < 0:
+            raise ValueError(f"robot_margin_px must be >= 0 or None, got {robot_margin_px}")
+        self._robot_margin_px = robot_margin_px
         self._hand_labels = np.asarray(sorted(hand_labels), dtype=np.int16)
         if not len(self._hand_labels):
             self._color = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
@@ -97,7 +101,8 @@ class HandKeypointDetector(LeafSystem):
         if len(self._self_labels):
             labels = self._label.Eval(context).data[:, :, 0]
             robot = np.isin(labels, self._self_labels)
-            hidden = self._hidden_by_robot(robot, X_WC, previous[:_STATUS].reshape(NUM_KEYPOINTS, 3))
+            if self._robot_margin_px is not None:
+                hidden = self._hidden_by_robot(robot, X_WC, previous[:_STATUS].reshape(NUM_KEYPOINTS, 3))
         if len(self._hand_labels):
             detection = self._backend.detect_pixels(np.isin(labels, self._hand_labels), depth, self._intrinsics)
         else:
@@ -113,10 +118,10 @@ class HandKeypointDetector(LeafSystem):
 
     def _hidden_by_robot(self, robot: np.ndarray, X_WC: RigidTransform, p_WK: np.ndarray) -> float:
         """The share of the keypoints ``p_WK`` (the last found; none yet: 0) whose pixels lie within
-        ``ROBOT_MARGIN_PX`` of a pixel of the robot (``robot``, (H, W) bool)."""
+        ``robot_margin_px`` of a pixel of the robot (``robot``, (H, W) bool)."""
         if not np.all(np.isfinite(p_WK)):
             return 0.0
-        near = cv2.dilate(robot.astype(np.uint8), np.ones((2 * ROBOT_MARGIN_PX + 1,) * 2, np.uint8)) > 0
+        near = cv2.dilate(robot.astype(np.uint8), np.ones((2 * self._robot_margin_px + 1,) * 2, np.uint8)) > 0
         p_C = X_WC.inverse().multiply(p_WK.T).T
         u, v = np.round(self._intrinsics.project(p_C)).astype(int).T
         inside = (p_C[:, 2] > 0) & (u >= 0) & (u < near.shape[1]) & (v >= 0) & (v < near.shape[0])

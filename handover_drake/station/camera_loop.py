@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 from pydrake.systems.framework import DiagramBuilder
 
+from handover_drake.perception.hand_keypoint_detector import ROBOT_MARGIN_PX
 from handover_drake.perception.target_filter import TargetFilterConfig
 
 MIN_LOOP_FPS = 10.0  # frames per second the camera in the loop needs at least
@@ -33,17 +34,23 @@ STAGE_DELAY = 1e-4  # s between a frame's stages (detector, classifier, topology
 class CameraLoop:
     """The camera-in-the-loop settings (module docstring): ``enabled``; ``topology_frames``:
     the frames in a row of evidence for another topology before the estimate changes to it;
+    ``robot_margin_px``: a frame in which a keypoint lies this near the robot's pixels is no
+    measurement (``HandKeypointDetector``; None: such frames count, the fit's own share of the
+    hand hidden lowering their confidence);
     ``filter``: the target filter's noise model and gates (its ``min_confidence`` also decides
     which frames count as topology evidence)."""
 
     enabled: bool = False
     topology_frames: int = 3
+    robot_margin_px: int | None = ROBOT_MARGIN_PX
     filter: TargetFilterConfig = field(default_factory=TargetFilterConfig)
 
     def validate(self, scenario) -> "CameraLoop":
         """Raises ValueError naming what does not fit the ``scenario``; returns self."""
         if not self.enabled:
             return self
+        if self.robot_margin_px is not None and self.robot_margin_px < 0:
+            raise ValueError(f"scenario: camera_loop.robot_margin_px must be >= 0 or null, got {self.robot_margin_px}")
         if self.topology_frames < 1:
             raise ValueError(f"scenario: camera_loop.topology_frames must be >= 1, got {self.topology_frames}")
         try:
@@ -93,7 +100,7 @@ def add_camera_loop(builder: DiagramBuilder, scenario, station_plant, sensor, ca
     detector = builder.AddNamedSystem("hand_keypoint_detector", HandKeypointDetector(
         backend, CameraIntrinsics.from_camera_info(color_camera.core().intrinsics()), period, X_BC=X_BC,
         X_WHand=X_WHand, self_labels=labels(station_plant.sawyer, station_plant.ar10, station_plant.object),
-        hand_labels=labels(station_plant.receiver)))
+        hand_labels=labels(station_plant.receiver), robot_margin_px=loop.robot_margin_px))
     builder.Connect(sensor.label_image_output_port(), detector.GetInputPort("label_image"))
     builder.Connect(sensor.depth_image_32F_output_port(), detector.GetInputPort("depth_image"))
     builder.Connect(sensor.body_pose_in_world_output_port(), detector.GetInputPort("X_WB"))
