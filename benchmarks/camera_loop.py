@@ -20,7 +20,9 @@ keypoints -> topology evidence -> target -> filter every frame), one core.
    the median and the 90th percentile of the position error (mm), the share of steps the filter
    predicted without a measurement (occluded), the 90th percentile of the error of the filter's velocity
    ``target.velocity`` against the hand's (``ReceiverPath.velocity``; cm/s) on steps it measured
-   and on steps it predicted (hidden), the loop's real-time factor on CPU time (policy,
+   and on steps it predicted (hidden); at the approach's end (the last control step before the
+   closing, a touch or the time limit) the median filtered and frame errors and how many trials
+   ended with the filter predicting, the loop's real-time factor on CPU time (policy,
    shield, camera and plant, the closing and the hold included); for ``regrasp`` trials whose grasp changed, whether the station's
    topology at the end is the new grasp; the trials' statuses. The last line is a one-line summary.
 
@@ -132,6 +134,7 @@ def handover(kind: str, topology: str, seed: int, policy, shield, settings=None)
     changed = len(moving.path.grasps) > 1
     hidden, velocity_errors = np.array(occluded), np.array(velocity_errors)
     return {"status": outcome.status, "filtered": filtered, "frame": frame, "occluded": float(np.mean(occluded)),
+            "end": (filtered[-1], frame[-1], hidden[-1]),
             "velocity_seen": velocity_errors[~hidden], "velocity_hidden": velocity_errors[hidden],
             "rtf": end[0] / cpu, "changed": changed,
             "new_grasp_seen": changed and outcome.recognized_topology == moving.path.grasps[-1][1]}
@@ -202,7 +205,8 @@ def main() -> None:
         shield = ClearanceShield(margin=SHIELD_MARGIN)
         print(f"handovers: {policy.name} behind the {1000 * SHIELD_MARGIN:g} mm shield, {args.trials} per topology")
         print(f"{'motion':<9} {'trials':>6} {'success':>8} {'filtered mm p50/p90':>20} {'frame mm p50/p90':>17} "
-              f"{'occluded':>9} {'velocity err p90 cm/s seen/hidden':>26} {'loop RTF':>9}  statuses")
+              f"{'occluded':>9} {'velocity err p90 cm/s seen/hidden':>26} {'end mm filtered/frame, hidden':>30} "
+              f"{'loop RTF':>9}  statuses")
         regrasps = []
         for kind in args.motions:
             trials = [(topology, i) for topology in args.topologies for i in range(args.trials)]
@@ -216,6 +220,9 @@ def main() -> None:
                   f"{1000 * np.median(frame):>7.1f}/{1000 * np.percentile(frame, 90):<9.1f}"
                   f"{100 * np.mean([r['occluded'] for r in results]):>8.1f}% "
                   f"{_p90_cm(results, 'velocity_seen'):>23.1f}/{_p90_cm(results, 'velocity_hidden'):<9.1f}"
+                  f"{1000 * np.median([r['end'][0] for r in results]):>16.1f}/"
+                  f"{1000 * np.median([r['end'][1] for r in results]):<6.1f}{sum(r['end'][2] for r in results):>3} of "
+                  f"{len(results):<3}"
                   f"{np.mean([r['rtf'] for r in results]):>8.2f}x  "
                   + ", ".join(f"{status.name.lower()} {count}" for status, count in
                               sorted(Counter(r["status"] for r in results).items(), key=lambda item: item[0].name)))
