@@ -22,8 +22,8 @@ def test_run(tmp_path_factory):
 
 
 def test_train_test_mode_writes_a_complete_run_folder(test_run):
-    for name in ("config.yml", "command.txt", "model.zip", "best_model.zip", "vecnormalize.pkl", "pretrained.zip",
-                 "pretrained_vecnormalize.pkl"):
+    for name in ("config.yml", "command.txt", "model.zip", "best_model.zip", "best_vecnormalize.pkl",
+                 "vecnormalize.pkl", "pretrained.zip", "pretrained_vecnormalize.pkl"):
         assert (test_run / name).is_file(), name
     assert list((test_run / "tb").rglob("events.out.tfevents.*"))
     config = read_run_config(test_run)
@@ -63,6 +63,42 @@ def test_no_evaluation_keeps_the_cloned_policy_as_best_while_the_actor_is_frozen
     assert (tmp_path / "best_model.zip").is_file()
 
 
+def test_the_best_model_keeps_the_statistics_of_the_moment_it_was_saved_and_ships_them(tmp_path):
+    import pickle
+
+    from handover_drake.rl.config import test_config
+    from handover_drake.rl.run_folder import load_trained_policy, ship_run
+    from handover_drake.rl.training import train
+
+    def count(path):
+        with open(path, "rb") as f:
+            return pickle.load(f).obs_rms.count
+
+    run_dir = tmp_path / "run"
+    # evaluations (and checkpoints) at 96 and 192 steps, training on to 256: the best is never the final
+    config = test_config(load_preset("default")).replace(n_envs=1, n_steps=64, eval_freq=96, checkpoint_freq=96)
+    train(config, run_dir, progress_bar=False)
+    evaluations = np.load(run_dir / "eval" / "evaluations.npz")
+    assert list(evaluations["timesteps"]) == [96, 192]
+    best_step = int(evaluations["timesteps"][np.argmax(evaluations["results"].mean(axis=1))])
+    best = count(run_dir / "best_vecnormalize.pkl")
+    # the checkpoint of the best evaluation's step holds the training statistics of that moment
+    assert best == count(run_dir / "checkpoints" / f"rl_model_vecnormalize_{best_step}_steps.pkl")
+    final = count(run_dir / "vecnormalize.pkl")
+    assert final - best == pytest.approx(256 - best_step)  # one observation a step since (one env)
+    assert load_trained_policy(run_dir, "best").obs_normalizer.obs_rms.count == best
+    assert load_trained_policy(run_dir, "final").obs_normalizer.obs_rms.count == final
+
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    ship_run(run_dir, shipped)
+    assert (shipped / "vecnormalize.pkl").read_bytes() == (run_dir / "best_vecnormalize.pkl").read_bytes()
+    assert load_trained_policy(shipped, "best").obs_normalizer.obs_rms.count == best
+
+    (run_dir / "best_vecnormalize.pkl").unlink()  # a run folder written before the best model had its own
+    assert load_trained_policy(run_dir, "best").obs_normalizer.obs_rms.count == final
+
+
 def test_resume_continues_from_the_newest_checkpoint(test_run):
     from stable_baselines3 import PPO
 
@@ -89,7 +125,7 @@ def test_init_from_starts_a_new_run_from_another_runs_policy(test_run, tmp_path)
         source = PPO.load(test_run / "best_model.zip", device="cpu")
         for name, value in source.policy.state_dict().items():
             torch.testing.assert_close(model.policy.state_dict()[name], value)
-        statistics = VecNormalize.load(str(test_run / "vecnormalize.pkl"), env.venv)
+        statistics = VecNormalize.load(str(test_run / "best_vecnormalize.pkl"), env.venv)
         np.testing.assert_array_equal(env.obs_rms.mean, statistics.obs_rms.mean)
     finally:
         env.close()

@@ -2,13 +2,14 @@
 
 The folder (``python -m handover_drake.train``) holds ``config.yml`` (the resolved
 ``rl.config.TrainConfig``), ``command.txt``, ``model.zip`` (final), ``best_model.zip``
-(EvalCallback), ``pretrained.zip`` (the behaviour-cloned start), ``vecnormalize.pkl``
-(observation/reward normalisation statistics), ``checkpoints/`` and ``tb/``
-(TensorBoard). ``load_trained_policy(run_dir, which)`` reads one of its models with its
-statistics into a ``TrainedPolicy``. The package ships two trained policies: the default
-preset's best model with its statistics and config in ``rl/shipped/`` (``rl.config.SHIPPED``;
-``load_shipped_policy()``, or the run folder name ``shipped`` wherever a run folder is
-asked for), and the policy following a moving receiver in ``rl/shipped_following/`` (the
+(EvalCallback), ``pretrained.zip`` (the behaviour-cloned start), their observation/reward
+normalisation statistics (``STATS_FILES``: ``vecnormalize.pkl`` at the end of training,
+``best_vecnormalize.pkl`` as they were when the best model was saved), ``checkpoints/``
+and ``tb/`` (TensorBoard). ``load_trained_policy(run_dir, which)`` reads one of its models
+with its statistics into a ``TrainedPolicy``. The package ships two trained policies: the
+default preset's best model with its statistics (``vecnormalize.pkl``) and config in
+``rl/shipped/`` (``rl.config.SHIPPED``; ``load_shipped_policy()``, or the run folder name
+``shipped`` wherever a run folder is asked for), and the policy following a moving receiver in ``rl/shipped_following/`` (the
 name ``shipped_following``); ``ship_run(run_dir, destination)`` copies a run's into place.
 """
 
@@ -27,8 +28,13 @@ from handover_drake.rl.config import SHIPPED, SHIPPED_POLICIES, read_run_config,
 
 CHECKPOINT_PREFIX = "rl_model"
 MODEL_FILES = {"best": "best_model.zip", "final": "model.zip", "pretrained": "pretrained.zip"}
-# The normalisation statistics of each model: the cloned policy's are those at the end of cloning.
-STATS_FILES = {"best": "vecnormalize.pkl", "final": "vecnormalize.pkl", "pretrained": "pretrained_vecnormalize.pkl"}
+# The normalisation statistics of each model: the best model's are those of the moment it was
+# saved, the cloned policy's those at the end of cloning. A run folder written before the best
+# model had its own (and a shipped policy's folder, whose vecnormalize.pkl is its model's) has
+# only the final ones: its best model reads those (FALLBACK_STATS_FILE).
+STATS_FILES = {"best": "best_vecnormalize.pkl", "final": "vecnormalize.pkl",
+               "pretrained": "pretrained_vecnormalize.pkl"}
+FALLBACK_STATS_FILE = STATS_FILES["final"]
 # A trained policy's name in results files written before it named its run folder (any run's).
 LEGACY_NAME = re.compile(r"ppo \([^()]+\.zip\)")
 
@@ -93,11 +99,23 @@ def run_folder_label(run_dir) -> str:
     return next((name for name, folder in SHIPPED_POLICIES.items() if folder == resolved), str(Path(run_dir)))
 
 
+def model_statistics_file(run_dir: Path, which: str) -> Path:
+    """The normalisation statistics of ``run_dir``'s model ``which`` (``STATS_FILES``): the
+    best model's own where the run folder has them, else ``FALLBACK_STATS_FILE`` (a run
+    folder written before the best model had its own, a shipped policy's folder, a run
+    with no best model: "best" is then the final model)."""
+    stats = Path(run_dir) / STATS_FILES[which]
+    if which == "best" and not (stats.is_file() and (Path(run_dir) / MODEL_FILES["best"]).is_file()):
+        return stats.with_name(FALLBACK_STATS_FILE)
+    return stats
+
+
 def load_trained_policy(run_dir, which: str = "best", label: str | None = None) -> TrainedPolicy:
     """The policy of a run folder (``which`` in ``MODEL_FILES``; "best" falls back to the
-    final model), named by ``label`` (by default ``run_folder_label(run_dir)``) and its model
-    file, e.g. ``shipped_following (best_model.zip)``; FileNotFoundError / ValueError naming a missing or
-    corrupt run folder, model or statistics file."""
+    final model) with its statistics (``model_statistics_file``), named by ``label`` (by
+    default ``run_folder_label(run_dir)``) and its model file, e.g. ``shipped_following
+    (best_model.zip)``; FileNotFoundError / ValueError naming a missing or corrupt run
+    folder, model or statistics file."""
     from stable_baselines3 import PPO
 
     label = run_folder_label(run_dir) if label is None else label
@@ -115,7 +133,7 @@ def load_trained_policy(run_dir, which: str = "best", label: str | None = None) 
         raise ValueError(f"corrupt model file {model_path}: {error}") from None
     normalizer = None
     if config.normalize:
-        stats = run_dir / STATS_FILES[which]
+        stats = model_statistics_file(run_dir, which)
         if not stats.is_file():
             raise FileNotFoundError(f"run folder {run_dir} has no {stats.name} (normalisation statistics)")
         try:
@@ -127,12 +145,14 @@ def load_trained_policy(run_dir, which: str = "best", label: str | None = None) 
     return TrainedPolicy(model, normalizer, name=f"{label} ({model_path.name})", scales=config.env.twist_scales())
 
 
-SHIPPED_FILES = ("config.yml", MODEL_FILES["best"], STATS_FILES["best"])
+# A shipped policy's folder: its config, its model and that model's statistics.
+SHIPPED_FILES = ("config.yml", MODEL_FILES["best"], FALLBACK_STATS_FILE)
 
 
 def ship_run(run_dir, destination: Path = SHIPPED) -> list[Path]:
-    """Copies ``run_dir``'s best model, its statistics and its config into ``destination``
-    (a shipped policy's folder, ``rl.config.SHIPPED_POLICIES``), after loading them once;
+    """Copies ``run_dir``'s best model, its statistics (``model_statistics_file``, written
+    as the shipped folder's ``vecnormalize.pkl``) and its config into ``destination`` (a
+    shipped policy's folder, ``rl.config.SHIPPED_POLICIES``), after loading them once;
     returns the written paths. ValueError where the run observes otherwise than the policy
     it would replace (the shipped policy of a still receiver ``pose``, the following one
     ``pose_velocity``)."""
@@ -145,4 +165,6 @@ def ship_run(run_dir, destination: Path = SHIPPED) -> list[Path]:
     if wanted is not None and observation != wanted:
         raise ValueError(f"run folder {run_dir} observes {observation!r}, the policy in {destination} {wanted!r}: "
                          "ship it as the other shipped policy (train --policy)")
-    return [write_bytes_atomic(destination / name, (run_dir / name).read_bytes()) for name in SHIPPED_FILES]
+    sources = {"config.yml": run_dir / "config.yml", MODEL_FILES["best"]: run_dir / MODEL_FILES["best"],
+               FALLBACK_STATS_FILE: model_statistics_file(run_dir, "best")}
+    return [write_bytes_atomic(destination / name, sources[name].read_bytes()) for name in SHIPPED_FILES]

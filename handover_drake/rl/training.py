@@ -7,7 +7,8 @@ VecMonitor; with ``normalize`` they are wrapped in VecNormalize. With ``imitatio
 corridor servo (``rl.imitation``) and PPO fine-tunes it with the actor frozen at first;
 with ``init_from`` it starts from another run's policy. The run folder
 (``rl.run_folder``) gets checkpoints every ``checkpoint_freq`` steps, so that
-``train(..., resume=True)`` loses at most one interval.
+``train(..., resume=True)`` loses at most one interval, and, with each new best model, the
+normalisation statistics of that moment (``best_vecnormalize.pkl``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from handover_drake.rl.config import TrainConfig
 from handover_drake.rl.observation_widening import widened_normalizer, widened_policy_state
 from handover_drake.rl.run_folder import (
     CHECKPOINT_PREFIX,
+    STATS_FILES,
     check_model_file,
     latest_checkpoint,
     load_trained_policy,
@@ -84,7 +86,7 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
     if resume and checkpoint is None and not (run_dir / "model.zip").is_file():
         raise FileNotFoundError(f"run folder {run_dir} has no checkpoint or model.zip to resume from")
     if config.normalize:
-        stats = checkpoint[1] if checkpoint else (run_dir / "vecnormalize.pkl" if resume else None)
+        stats = checkpoint[1] if checkpoint else (run_dir / STATS_FILES["final"] if resume else None)
         if stats is not None and Path(stats).is_file():
             env = VecNormalize.load(str(stats), env)
         else:
@@ -110,7 +112,9 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
                            name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=config.normalize),
         evaluation_after(frozen_steps)(eval_env, best_model_save_path=str(run_dir),
                                        log_path=str(run_dir / "eval"), eval_freq=max(config.eval_freq // n, 1),
-                                       n_eval_episodes=config.n_eval_episodes, deterministic=True, verbose=0),
+                                       n_eval_episodes=config.n_eval_episodes, deterministic=True, verbose=0,
+                                       callback_on_new_best=(statistics_saver(run_dir / STATS_FILES["best"])
+                                                             if config.normalize else None)),
     ])
     remaining = config.total_timesteps - model.num_timesteps
     started = time.perf_counter()
@@ -122,7 +126,7 @@ def train(config: TrainConfig, run_dir: Path, resume: bool = False, progress_bar
                             reset_num_timesteps=not resume, tb_log_name="ppo")
         write_atomic_with(run_dir / "model.zip", model.save)
         if config.normalize:
-            write_atomic_with(run_dir / "vecnormalize.pkl", env.save)
+            write_atomic_with(run_dir / STATS_FILES["final"], env.save)
     finally:
         env.close()
         eval_env.close()
@@ -169,6 +173,20 @@ def evaluation_after(start: int):
             return self.num_timesteps <= start or super()._on_step()
 
     return EvalAfter
+
+
+def statistics_saver(path: Path):
+    """A callback for EvalCallback's ``callback_on_new_best``: writes the training env's
+    VecNormalize (``model.get_vec_normalize_env()``, the statistics the new best model was
+    just evaluated with) to ``path``, atomically."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class SaveStatistics(BaseCallback):
+        def _on_step(self) -> bool:
+            write_atomic_with(path, self.model.get_vec_normalize_env().save)
+            return True
+
+    return SaveStatistics()
 
 
 def _new_model(config: TrainConfig, env, run_dir: Path):
