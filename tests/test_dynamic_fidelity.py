@@ -47,6 +47,19 @@ def test_close_and_hold_runs_on_the_fine_twin_and_hands_the_state_back():
     assert fast.simulator.get_context().get_time() == pytest.approx(timing.close + timing.hold + CONTROL_PERIOD)
 
 
+@pytest.mark.parametrize("name", ["hydroelastic", "fast_hydroelastic"])
+def test_a_simulation_that_fails_in_the_closing_drops_the_object_and_the_env_resets(name):
+    env = _env(name, "rp")
+    env.reset(seed=trial_seed(0, "rp", 0))
+    backend = env.unwrapped.backend
+    backend.closed_posture = np.full_like(backend.closed_posture, np.nan)  # Drake raises on a NaN desired state
+    hold = env.unwrapped.close_and_hold(TrialTiming(close=0.2, hold=0.1))
+    assert hold.held is False and np.isnan(hold.drift)
+    env.reset(seed=trial_seed(0, "rp", 1))
+    env.step(np.zeros(6))
+    assert np.isfinite(env.unwrapped.backend.X_WO.translation()).all()
+
+
 @pytest.mark.slow
 def test_a_servo_trial_behind_the_shield_ends_the_same_in_both_scenarios():
     seed, servo = trial_seed(0, "rp", 0), StraightLineServo()

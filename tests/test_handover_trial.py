@@ -3,6 +3,7 @@
 import json
 
 import cv2
+import numpy as np
 import pytest
 from PIL import Image
 
@@ -28,6 +29,13 @@ def test_receiver_hand_holds_the_object_for_one_second_after_release(code):
     assert outcome.contacts_before_closing == 0, outcome
     assert outcome.held and outcome.hold_drift < 0.02, outcome
     assert outcome.status == "SUCCESS"
+
+
+def test_a_simulation_that_fails_in_the_closing_drops_the_object():
+    station = MakeHandoverStation(LoadScenario(scenario_name="hydroelastic").replace(topology="wc"))
+    nan_posture = np.full(len(SVH.template_postures("wc")[1]), np.nan)  # Drake raises on a NaN desired state
+    outcome = run_scripted_handover(station, nan_posture, TrialTiming(approach=0.2, settle=0.1, close=0.2, hold=0.2))
+    assert outcome.held is False and np.isnan(outcome.hold_drift), outcome
 
 
 @pytest.mark.parametrize("mode", [["--scripted"], []], ids=["scripted", "learned"])

@@ -3,7 +3,8 @@
 ``close_and_hold`` closes the receiver's hand to its closed posture for ``TrialTiming.close``
 s (whatever drives the arm keeps driving it), switches off the weld that models the AR10's
 grasp and simulates ``TrialTiming.hold`` s: the object is held when it moved at most
-``HOLD_DRIFT_LIMIT`` in the hand's frame after the release. The evaluation's env
+``HOLD_DRIFT_LIMIT`` in the hand's frame after the release. A simulation that fails in it
+(Drake raising, e.g. on a NaN pose) drops the object: ``Hold(False, NaN)``. The evaluation's env
 (``rl.envs.dynamic.DynamicHandover.close_and_hold``), the learned handover
 (``trials.policy_handover``) and the scripted one (``trials.scripted_handover``) all run it.
 """
@@ -52,10 +53,13 @@ def close_and_hold(simulator, station, station_context, closed_posture, timing: 
     plant = station.plant()
     plant_context = station.GetSubsystemContext(plant, station_context)
     station.GetInputPort("receiver.position").FixValue(station_context, np.asarray(closed_posture, dtype=float))
-    simulator.AdvanceTo(simulator.get_context().get_time() + timing.close)
-    station.set_object_held(station_context, False)
-    X_HandO_release = _object_in_hand(plant, plant_context, station.handles)
-    simulator.AdvanceTo(simulator.get_context().get_time() + timing.hold)
+    try:
+        simulator.AdvanceTo(simulator.get_context().get_time() + timing.close)
+        station.set_object_held(station_context, False)
+        X_HandO_release = _object_in_hand(plant, plant_context, station.handles)
+        simulator.AdvanceTo(simulator.get_context().get_time() + timing.hold)
+    except RuntimeError:  # the simulation failed: the object counts as dropped
+        return Hold(False, float("nan"))
     X_HandO_end = _object_in_hand(plant, plant_context, station.handles)
     drift = float(np.linalg.norm(X_HandO_end.translation() - X_HandO_release.translation()))
     return Hold(drift <= HOLD_DRIFT_LIMIT, drift)

@@ -38,7 +38,7 @@ from handover_drake.hand.receivers import get_receiver
 from handover_drake.station.builder import HandoverStation, receiver_waiting_positions
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE, presenting_joints
 from handover_drake.station.scenario import RECORDING_FPS
-from handover_drake.trials.closing import Hold, TrialTiming, close_and_hold
+from handover_drake.trials.closing import TrialTiming, close_and_hold
 from handover_drake.trials.outcome import SETTLE_STEPS, STEP_LIMIT, TrialOutcome, classify, regrasp_arrived
 from handover_drake.tuning import CLOSING_GATE
 
@@ -146,10 +146,7 @@ def run_policy_handover(station: HandoverStation, policy, closed_posture: np.nda
         twist.set_shield_active(twist.GetMyMutableContextFromRoot(context), False)
         if moving is not None and moving.path.reshape_fraction(approach_time) > 0.5:
             closed_posture = moving.regrasp[1]  # the hand closes to the grasp it changed to
-        try:
-            hold = close_and_hold(simulator, station, station_context, closed_posture, timing)
-        except RuntimeError:  # the simulation failed in the closing: dropped, as in the env (drift NaN)
-            hold = Hold(False, float("nan"))
+        hold = close_and_hold(simulator, station, station_context, closed_posture, timing)
     if observer is not None:
         observer(station_context, True)
     if meshcat is not None:

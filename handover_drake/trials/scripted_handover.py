@@ -23,7 +23,7 @@ from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
 from handover_drake.station.pose_trajectory_source import PoseTrajectorySource
 from handover_drake.station.receiver_target import receiver_target
 from handover_drake.station.scenario import RECORDING_FPS
-from handover_drake.trials.closing import Hold, TrialTiming, close_and_hold
+from handover_drake.trials.closing import TrialTiming, close_and_hold
 from handover_drake.trials.outcome import TrialOutcome, classify
 from handover_drake.tuning import PRE_APPROACH_DISTANCE
 
@@ -94,10 +94,7 @@ def run_scripted_handover(station: HandoverStation, closed_posture: np.ndarray,
     reached = within_tolerances(distance, rotation_error)
     approach_time = simulator.get_context().get_time()
 
-    try:
-        hold = close_and_hold(simulator, station, station_context, closed_posture, timing)
-    except RuntimeError:  # the simulation failed in the closing: dropped, as in the learned handover (drift NaN)
-        hold = Hold(False, float("nan"))
+    hold = close_and_hold(simulator, station, station_context, closed_posture, timing)
     if observer is not None:
         observer(station_context, True)
     if meshcat is not None:

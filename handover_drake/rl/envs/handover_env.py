@@ -179,16 +179,12 @@ class HandoverEnv(gym.Env):
     def close_and_hold(self, timing: TrialTiming | None = None) -> Hold | None:
         """The closing check (``trials.closing``) of this episode's receiver from where the
         episode stands, the clearance shield off until the next reset; None in the kinematic
-        fidelity, which simulates no contact. A simulation that fails in it drops the object
-        (drift NaN)."""
+        fidelity, which simulates no contact."""
         if self.backend is None:
             raise RuntimeError("HandoverEnv.close_and_hold called before reset")
         if self.fidelity != "dynamic":
             return None
-        try:
-            return self.backend.close_and_hold(timing or TrialTiming())
-        except RuntimeError:
-            return Hold(False, float("nan"))
+        return self.backend.close_and_hold(timing or TrialTiming())
 
     def _receiver_has_room(self) -> bool:
         clearance = self.config.receiver_clearance
