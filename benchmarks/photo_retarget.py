@@ -53,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 from real_grasps import SetupError, add_data_arguments, load_hands, print_table
+from tqdm import tqdm
 
 from handover_drake.files import write_text_atomic
 from handover_drake.grasp import TOPOLOGIES
@@ -108,7 +109,7 @@ def self_check(n: int, rng: np.random.Generator, receiver: str = DEFAULT_BENCHMA
     q_true = rng.uniform(hand.lower, hand.upper, (n, len(hand.lower)))
     rotations = random_rotations(n, rng)
     keypoint_error, joint_error = [], []
-    for q, R in zip(q_true, rotations):
+    for q, R in tqdm(zip(q_true, rotations), total=n, desc="receiver self-check", unit="posture", leave=False):
         keypoints = SELF_SCALE * kinematics.keypoints(q) @ R.T + rng.uniform(-0.5, 0.5, 3)
         result = retarget_to_receiver(keypoints, receiver=receiver)
         keypoint_error.append(np.linalg.norm(result.keypoints - kinematics.keypoints(q), axis=1).max())
@@ -202,7 +203,8 @@ def synthetic_check(per_topology: int, classifier: GraspClassifier, rng: np.rand
                     max_deviation: float | None = None, receiver: str = DEFAULT_BENCHMARK_RECEIVER) -> dict:
     """Synthetic human hands scored as the photos, and the classifier on the hand against the label."""
     keypoints, labels = synthetic_hands(per_topology, rng)
-    rows = [pose_row(k, classifier, max_deviation, receiver=receiver) for k in keypoints]
+    rows = [pose_row(k, classifier, max_deviation, receiver=receiver)
+            for k in tqdm(keypoints, desc="posing synthetic hands", unit="hand", leave=False)]
     hand = np.array([TOPOLOGIES.index(r["photo_topology"]) for r in rows])
     posed = np.array([TOPOLOGIES.index(r["posed_topology"]) for r in rows])
     return {**pose_metrics(rows), "hand_matches_label": float(np.mean(hand == labels)),
@@ -217,7 +219,7 @@ def choose_prior(per_topology: int, classifier: GraspClassifier, receiver: str =
     codes, probabilities, uncertain = classifier.classify(keypoints)
     recognised = [i for i in range(len(keypoints)) if not uncertain[i]]
     sweep = []
-    for weight in PRIOR_SWEEP:
+    for weight in tqdm(PRIOR_SWEEP, desc="--choose-prior weights", unit="weight", leave=False):
         results = [retarget_to_receiver(keypoints[i], str(codes[i]), weight, receiver=receiver) for i in recognised]
         posed = classifier.predict_proba(np.array([r.keypoints for r in results])).argmax(axis=1)
         sweep.append({"weight": weight, **_stats([r.fingertip_residual_m for r in results]),
@@ -241,14 +243,15 @@ def synthetic_handover_rows(per_topology: int, classifier: GraspClassifier, rng:
     keypoints, labels = synthetic_hands(per_topology, rng)
     return [{"image": f"synthetic_{i}_{TOPOLOGIES[label]}", "label": TOPOLOGIES[label], "found": True,
              **pose_row(k, classifier, max_deviation, hold_check, receiver)}
-            for i, (k, label) in enumerate(zip(keypoints, labels))]
+            for i, (k, label) in enumerate(tqdm(zip(keypoints, labels), total=len(labels),
+                                                desc="posing synthetic hands", unit="hand", leave=False))]
 
 
 def photo_rows(records, hands, classifier: GraspClassifier, max_deviation: float | None = None,
                hold_check: bool = False, receiver: str = DEFAULT_BENCHMARK_RECEIVER) -> list[dict]:
     """One row per photo: found or not, and ``pose_row``'s scores."""
     rows = []
-    for record in records:
+    for record in tqdm(records, desc="posing photos", unit="photo", leave=False):
         row = {"image": record.image, "source": record.source, "label": record.label, "found": False}
         rows.append(row)
         hand = hands[record.image]
