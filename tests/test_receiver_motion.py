@@ -242,9 +242,27 @@ def test_a_regrasp_changes_the_receivers_posture_and_target():
         env.step(np.zeros(6))
     expected = plant.CreateDefaultContext()
     handles = env.backend.station.handles
-    handles.receiver_hand.set_posture(plant, expected, handles.receiver, env.regrasp[1])
+    handles.receiver_hand.set_posture(plant, expected, handles.receiver, env.backend._moving.regrasp_posture)
     np.testing.assert_allclose(in_the_hand()[0], plant.GetPositions(expected, env.backend.station.handles.receiver))
     assert env.regrasp[0] == second
+
+
+def test_the_reshaped_hand_leaves_the_held_object_room_at_its_new_target():
+    from handover_drake.rl.envs.handover_env import HandoverEnv
+    from handover_drake.rl.envs.moving_receiver import REGRASP_ROOM
+
+    env = HandoverEnv(topologies=["rc"], motion="regrasp")  # rc -> rp: the rp template pinches a pen, not the disk
+    env.reset(seed=1)
+    (change, second) = env.path.grasps[1]
+    assert second == "rp"
+    opened = env.backend._moving.regrasp_posture
+    assert not np.allclose(opened, env.regrasp[1])  # the template leaves the disk no room: opened
+    while env.backend.time < change + env.path.reshape_duration + 0.1:
+        env.step(np.zeros(6))
+    assert env.backend.object_clearance(env.backend.X_WT) >= REGRASP_ROOM
+    again = HandoverEnv(topologies=["rc"], motion="regrasp")
+    again.reset(seed=1)
+    np.testing.assert_array_equal(again.backend._moving.regrasp_posture, opened)  # drawn once per seed
 
 
 def test_bad_motions_are_named():

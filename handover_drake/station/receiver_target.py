@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.math import RigidTransform
 
 from handover_drake.grasp.target_refinement import refined_object_pose
 from handover_drake.hand.topologies import receiving
+from handover_drake.station.contacts import object_clearance
 
 TARGET_SOURCES = ("keypoints", "station")
 
@@ -42,3 +44,33 @@ def target_of_hand_at(station, station_context, topology: str, X_WHand: RigidTra
     The ground truth a moving hand's camera estimate is measured against."""
     X_WWait = station.scenario.X_WHand.GetDeterministicValue()
     return X_WHand @ X_WWait.inverse() @ receiver_target(station, station_context, topology, "keypoints")
+
+
+def opened_posture(station, station_context, topology: str, waiting, closed, source: str, object_name: str,
+                   margin: float, steps: int) -> np.ndarray:
+    """``topology``'s ``waiting`` posture opened until the object ``object_name`` at its target
+    (``receiver_target`` of the opened hand, ``source``) clears the hand by ``margin`` (m,
+    ``station.contacts.object_clearance``): each joint moved from ``waiting`` toward its limit on
+    the side away from ``closed`` (the open end), the share s = 0, 1/``steps``, ..., 1 of the way,
+    the first s that clears (the one of most room where none does). For the hand at its
+    waiting pose (where the keypoints put it); its joints in ``station_context`` are left as
+    they were."""
+    receiver, plant = station.handles.receiver_hand, station.plant()
+    plant_context = station.GetMutableSubsystemContext(plant, station_context)
+    waiting, closed = np.asarray(waiting, dtype=float), np.asarray(closed, dtype=float)
+    open_end = np.where(closed > waiting, receiver.lower, np.where(closed < waiting, receiver.upper, waiting))
+    positions = plant.GetPositions(plant_context, station.handles.receiver)
+    best, best_clearance = waiting, -np.inf
+    try:
+        for share in np.linspace(0.0, 1.0, steps + 1):
+            q = waiting + share * (open_end - waiting)
+            receiver.set_posture(plant, plant_context, station.handles.receiver, q)
+            X_WT = receiver_target(station, station_context, topology, source, object_name)
+            clearance = object_clearance(station, station_context, X_WT)
+            if clearance >= margin:
+                return q
+            if clearance > best_clearance:
+                best, best_clearance = q, clearance
+    finally:
+        plant.SetPositions(plant_context, station.handles.receiver, positions)
+    return best

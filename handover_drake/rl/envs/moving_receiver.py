@@ -2,14 +2,19 @@
 
 ``MovingReceiver.place(time)`` sets the station's ``receiver_mount`` frame (a context
 parameter, ``station.builder.HandoverPlant``) to the path's pose at ``time``, so that the
-geometry, the contact queries and the keypoints see the hand where it is, and returns the
+geometry and the contact queries see the hand where it is, and returns the
 target carried with the hand rigidly (the waiting hand's target moved by the hand's
 displacement). Where the path changes the grasp, from its second ``grasps`` time the hand
-re-shapes to the new topology's posture (the joints on a minimum-jerk profile over the
+re-shapes to the new topology's waiting posture opened for the object the robot holds
+(``station.receiver_target.opened_posture``, once per trial: the new topology's template is
+made for its own object, and the held object at its new target keeps ``REGRASP_ROOM`` from
+the hand as the training's static receivers do; the joints on a minimum-jerk profile over the
 path's ``reshape_duration``, ``ReceiverPath.reshape_fraction``, handed to ``set_posture``:
 the kinematic fidelity sets the joints, the dynamic one commands them), and the new
 topology's target, for the object the robot holds (``station.receiver_target``'s
-``object_name``), is estimated again from the hand's keypoints at each call. ``restore``
+``object_name``), is estimated again from the hand's keypoints at each call (the ``receiver.keypoints`` port
+reads the hand's joints only and puts it at the waiting pose, ``station.receiver_keypoints``:
+the estimate is carried with the hand like the first one). ``restore``
 puts the mount back at the waiting pose.
 """
 
@@ -21,7 +26,12 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from handover_drake.hand.receiver_motion import ReceiverPath
-from handover_drake.station.receiver_target import receiver_target
+from handover_drake.station.receiver_target import opened_posture, receiver_target
+
+# m: the room the re-shaped hand leaves the held object at its new target: the room every
+# static training receiver keeps (receiver_clearance in rl/shipped*/config.yml)
+REGRASP_ROOM = 0.002
+REGRASP_OPENING_STEPS = 10  # the shares of the way to the open end tried (opened_posture)
 
 
 class MovingReceiver:
@@ -30,7 +40,8 @@ class MovingReceiver:
     ``X_WT_wait`` from ``target_source``; ``regrasp`` (topology, waiting posture, closed
     posture; needed where the path changes the grasp) and the first ``waiting_posture``;
     ``set_posture(q)`` poses or commands the receiver's joints. ``closed_posture``: the
-    closed posture of the grasp now (None: the episode's)."""
+    closed posture of the grasp now (None: the episode's); ``regrasp_posture``: the waiting
+    posture the hand re-shapes to, opened for the held object (None: the path keeps its grasp)."""
 
     def __init__(self, station, station_context, plant_context, path: ReceiverPath, X_WT_wait: RigidTransform,
                  target_source: str, waiting_posture, set_posture: Callable[[np.ndarray], None],
@@ -46,6 +57,11 @@ class MovingReceiver:
         self._waiting = np.asarray(waiting_posture, dtype=float)
         self._set_posture = set_posture
         self._regrasp = regrasp if len(path.grasps) > 1 else None
+        self.regrasp_posture = None
+        if self._regrasp is not None:
+            topology, waiting, closed = self._regrasp
+            self.regrasp_posture = opened_posture(station, station_context, topology, waiting, closed, target_source,
+                                                  station.scenario.object_name, REGRASP_ROOM, REGRASP_OPENING_STEPS)
         self.closed_posture = None
 
     def velocity(self, time: float) -> np.ndarray:
@@ -58,15 +74,14 @@ class MovingReceiver:
         self._mount.SetPoseInParentFrame(self._plant_context, X_WHand)
         X_Displacement = X_WHand @ self._X_WWait.inverse()
         if self._regrasp is not None and time >= self.path.grasps[1][0]:
-            topology, waiting, closed = self._regrasp
+            topology, _, closed = self._regrasp
             fraction = self.path.reshape_fraction(time)
             if fraction >= 1.0:
                 self._regrasp = None
-            self._set_posture((1.0 - fraction) * self._waiting + fraction * np.asarray(waiting, dtype=float))
+            self._set_posture((1.0 - fraction) * self._waiting + fraction * self.regrasp_posture)
             self.closed_posture = closed
-            self._X_WT_wait = X_Displacement.inverse() @ receiver_target(
-                self._station, self._station_context, topology, self._target_source,
-                self._station.scenario.object_name)
+            self._X_WT_wait = receiver_target(self._station, self._station_context, topology, self._target_source,
+                                              self._station.scenario.object_name)
         return X_Displacement @ self._X_WT_wait
 
     def restore(self) -> None:
