@@ -249,7 +249,7 @@ def test_a_regrasp_changes_the_receivers_posture_and_target():
 
 def test_the_reshaped_hand_leaves_the_held_object_room_at_its_new_target():
     from handover_drake.rl.envs.handover_env import HandoverEnv
-    from handover_drake.rl.envs.moving_receiver import REGRASP_ROOM
+    from handover_drake.station.receiver_target import REGRASP_ROOM
 
     env = HandoverEnv(topologies=["rc"], motion="regrasp")  # rc -> rp: the rp template pinches a pen, not the disk
     env.reset(seed=1)

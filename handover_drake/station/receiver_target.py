@@ -10,6 +10,10 @@ from handover_drake.hand.topologies import receiving
 from handover_drake.station.contacts import object_clearance
 
 TARGET_SOURCES = ("keypoints", "station")
+# m: the room a hand that changed grasp leaves the held object at its new target (opened_posture):
+# the room every static training receiver keeps (receiver_clearance in rl/shipped*/config.yml)
+REGRASP_ROOM = 0.002
+REGRASP_OPENING_STEPS = 10  # the shares of the way to the open end that opened_posture tries
 
 
 def receiver_target(station, station_context, topology: str, source: str,
@@ -47,7 +51,7 @@ def target_of_hand_at(station, station_context, topology: str, X_WHand: RigidTra
 
 
 def opened_posture(station, station_context, topology: str, waiting, closed, source: str, object_name: str,
-                   margin: float, steps: int) -> np.ndarray:
+                   margin: float = REGRASP_ROOM, steps: int = REGRASP_OPENING_STEPS) -> np.ndarray:
     """``topology``'s ``waiting`` posture opened until the object ``object_name`` at its target
     (``receiver_target`` of the opened hand, ``source``) clears the hand by ``margin`` (m,
     ``station.contacts.object_clearance``): each joint moved from ``waiting`` toward its limit on

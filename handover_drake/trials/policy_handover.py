@@ -15,13 +15,15 @@ The outcome is a ``trials.outcome.TrialOutcome``.
 A ``MovingHand`` moves the receiver's hand on its path (``hand.receiver_motion``) through
 the approach: the simulation advances in ``PLACEMENT_PERIOD`` pieces, the hand placed at the
 path's pose after each, re-shaping where the path changes the grasp (the hand's PD drives
-its joints); the closing waits until the hand, as the station sees it (its filtered
+its joints to the new grasp's waiting posture opened for the object the robot holds,
+``station.receiver_target.opened_posture``, as in the env); the closing waits until the hand, as the station sees it (its filtered
 ``target.velocity`` where it has one), moves slower than ``closing_speed``, and closes to
 the grasp the hand then has. The closing and the hold keep the hand where the approach left it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
@@ -37,6 +39,7 @@ from handover_drake.hand.receiver_motion import PLACEMENT_PERIOD, ReceiverPath, 
 from handover_drake.hand.receivers import get_receiver
 from handover_drake.station.builder import HandoverStation, receiver_waiting_positions
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE, presenting_joints
+from handover_drake.station.receiver_target import opened_posture
 from handover_drake.station.scenario import RECORDING_FPS
 from handover_drake.trials.closing import TrialTiming, close_and_hold
 from handover_drake.trials.outcome import SETTLE_STEPS, STEP_LIMIT, TrialOutcome, classify, regrasp_arrived
@@ -104,6 +107,11 @@ def run_policy_handover(station: HandoverStation, policy, closed_posture: np.nda
     # the robot presents the object as in the env's episodes (the wrist turned for the card)
     X_WO = station.set_sawyer_start(station_context, presenting_joints(scenario.object_name))
     twist.set_desired(twist.GetMyMutableContextFromRoot(context), X_WO)
+    if moving is not None and moving.regrasp is not None:  # the new grasp opened for the held object, still waiting
+        waiting_new, closed_new = moving.regrasp
+        moving = dataclasses.replace(moving, regrasp=(opened_posture(
+            station, station_context, moving.path.grasps[-1][1], waiting_new, closed_new, "keypoints",
+            scenario.object_name), closed_new))
     if moving is not None:
         station.place_receiver(station_context, moving.path.X_WHand(0.0))
     simulator.Initialize()

@@ -7,7 +7,7 @@ target carried with the hand rigidly (the waiting hand's target moved by the han
 displacement). Where the path changes the grasp, from its second ``grasps`` time the hand
 re-shapes to the new topology's waiting posture opened for the object the robot holds
 (``station.receiver_target.opened_posture``, once per trial: the new topology's template is
-made for its own object, and the held object at its new target keeps ``REGRASP_ROOM`` from
+made for its own object, and the held object at its new target keeps ``station.receiver_target.REGRASP_ROOM`` from
 the hand as the training's static receivers do; the joints on a minimum-jerk profile over the
 path's ``reshape_duration``, ``ReceiverPath.reshape_fraction``, handed to ``set_posture``:
 the kinematic fidelity sets the joints, the dynamic one commands them), and the new
@@ -27,11 +27,6 @@ from pydrake.math import RigidTransform
 
 from handover_drake.hand.receiver_motion import ReceiverPath
 from handover_drake.station.receiver_target import opened_posture, receiver_target
-
-# m: the room the re-shaped hand leaves the held object at its new target: the room every
-# static training receiver keeps (receiver_clearance in rl/shipped*/config.yml)
-REGRASP_ROOM = 0.002
-REGRASP_OPENING_STEPS = 10  # the shares of the way to the open end tried (opened_posture)
 
 
 class MovingReceiver:
@@ -61,7 +56,7 @@ class MovingReceiver:
         if self._regrasp is not None:
             topology, waiting, closed = self._regrasp
             self.regrasp_posture = opened_posture(station, station_context, topology, waiting, closed, target_source,
-                                                  station.scenario.object_name, REGRASP_ROOM, REGRASP_OPENING_STEPS)
+                                                  station.scenario.object_name)
         self.closed_posture = None
 
     def velocity(self, time: float) -> np.ndarray:
