@@ -45,7 +45,7 @@ from real_grasps import (
     add_data_arguments,
     angle_regression_loso,
     answers_predict_fn,
-    load_hands,
+    hands_or_exit,
     plausibility_loso,
     print_table,
     risk_coverage,
@@ -54,7 +54,7 @@ from real_grasps import (
 )
 
 from handover_drake.grasp.gate import FEATURE_NAMES, gate_features
-from handover_drake.grasp.real_photos import SURE, SetupError
+from handover_drake.grasp.real_photos import SURE
 from handover_drake.grasp.training import angle_regression as ar
 from handover_drake.grasp.training.dataset import make_dataset
 from handover_drake.grasp.training.gate_training import leave_one_source_out_gate, synthetic_gate_hands
@@ -215,11 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_data_arguments(parser, out=Path("out/preregistered_grasps"))
     args = parser.parse_args(argv)
-    try:
-        records, hands = load_hands(args)
-    except (SetupError, FileNotFoundError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    records, hands = hands_or_exit(parser, args)
     real = real_hands_from_photos(records, hands)
     synthetic = ar.synthetic_grasps(10, waiting_per_class=5) if args.tiny else ar.synthetic_grasps()
     reasons = plausibility_loso(records, hands)

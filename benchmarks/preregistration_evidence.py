@@ -36,10 +36,9 @@ import numpy as np
 from angle_variants import linear_on
 from grasp_accuracy import PER_PERSON
 from preregistered_grasps import NeighbourDistance, angles_only, separation
-from real_grasps import add_data_arguments, load_hands, print_table
+from real_grasps import add_data_arguments, hands_or_exit, print_table
 
 from handover_drake.grasp.gate import gate_features
-from handover_drake.grasp.real_photos import SetupError
 from handover_drake.grasp.training import angle_regression as ar
 from handover_drake.grasp.training.dataset import make_dataset
 from handover_drake.grasp.training.gestures import synthesize_gestures
@@ -76,11 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_data_arguments(parser)
     args = parser.parse_args(argv)
-    try:
-        records, hands = load_hands(args)
-    except (SetupError, FileNotFoundError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    records, hands = hands_or_exit(parser, args)
     real = real_hands_from_photos(records, hands)
     synthetic = ar.synthetic_grasps(10, waiting_per_class=5) if args.tiny else ar.synthetic_grasps()
     n_persons, n_schunk, n_gestures = (1, 5, 30) if args.tiny else (10, 50, 300)

@@ -406,6 +406,15 @@ def add_data_arguments(parser: argparse.ArgumentParser, tiny: bool = True, out: 
                             "photos, results into <out>/tiny): checks that it runs, its figures mean nothing")
 
 
+def hands_or_exit(parser: argparse.ArgumentParser, args: argparse.Namespace) -> tuple[list[GraspPhoto], dict[str, Hand]]:
+    """``load_hands(args)``, or the benchmark exits 2 with the reason (no ../shared, no MediaPipe, a cache of
+    another backend) through ``parser.exit``."""
+    try:
+        return load_hands(args)
+    except (SetupError, FileNotFoundError, ValueError) as exc:
+        parser.exit(2, f"error: {exc}\n")
+
+
 def load_hands(args: argparse.Namespace) -> tuple[list[GraspPhoto], dict[str, Hand]]:
     """The labelled photos and their hands, for ``add_data_arguments``' arguments; SetupError if unavailable.
     ``--tiny`` reads the full run's keypoints cache (``detect_keypoints`` adds to it, never drops a photo) and

@@ -34,7 +34,7 @@ import sys
 
 import numpy as np
 from tqdm import tqdm
-from real_grasps import SetupError, add_data_arguments, load_hands, print_table
+from real_grasps import add_data_arguments, hands_or_exit, print_table
 
 from handover_drake.files import write_text_atomic
 from handover_drake.grasp import TOPOLOGIES
@@ -195,11 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_data_arguments(parser)
     args = parser.parse_args(argv)
-    try:
-        records, hands = load_hands(args)
-    except (SetupError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    records, hands = hands_or_exit(parser, args)
     found = [r for r in records if hands[r.image].found]
     labels = np.array([r.label for r in found])
     real_keypoints = np.array([hands[r.image].right_hand() for r in found])
