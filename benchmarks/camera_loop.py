@@ -1,7 +1,7 @@
 """The camera in the loop: its real-time factor, the filtered target's error per motion kind, regrasps.
 
     python benchmarks/camera_loop.py [--trials 1] [--motions static reach ...] [--topologies wc ...]
-        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--hidden-velocity-time S] [--robot-margin-px 4|none] [--profile] [--policy shipped] [--tiny]
+        [--seed 0] [--station-seconds 5] [--camera-size 320 240] [--hidden-velocity-time S] [--robot-margin-px 4|none] [--near-robot-gate CHI2] [--profile] [--policy shipped] [--tiny]
 
 Scenario ``handover_camera_loop`` (``station.camera_loop``: the camera at 10 frames per second,
 keypoints -> topology evidence -> target -> filter every frame), one core.
@@ -64,11 +64,14 @@ SCENARIO = "handover_camera_loop"
 
 def _scenario(kind: str, topology: str, settings=None):
     """The scenario with the hand on a ``kind`` path and the loop ``settings`` of the command line
-    (``main``'s ``camera_size``, ``hidden_velocity_time``, ``robot_margin_px``; None: the scenario's)."""
+    (``main``'s ``camera_size``, ``hidden_velocity_time``, ``robot_margin_px``, ``near_robot_gate``; None: the
+    scenario's)."""
     scenario = LoadScenario(scenario_name=SCENARIO).replace(topology=topology, receiver_motion=ReceiverMotion(kind=kind))
     loop = scenario.camera_loop
     if settings is not None and settings.hidden_velocity_time is not None:
         loop.filter = dataclasses.replace(loop.filter, hidden_velocity_time=settings.hidden_velocity_time)
+    if settings is not None and settings.near_robot_gate is not None:
+        loop.filter = dataclasses.replace(loop.filter, near_robot_gate=settings.near_robot_gate)
     if settings is not None and settings.robot_margin_px is not None:
         loop.robot_margin_px = None if settings.robot_margin_px == "none" else int(settings.robot_margin_px)
     if settings is not None and settings.camera_size is not None:
@@ -165,6 +168,9 @@ def main() -> None:
     parser.add_argument("--robot-margin-px", metavar="PIXELS|none",
                         help="a frame with a keypoint this near the robot's pixels is no measurement (none: such "
                              "frames count; default: the scenario's)")
+    parser.add_argument("--near-robot-gate", type=float, metavar="CHI2",
+                        help="the target filter measures a frame near the robot's pixels when its innovation's "
+                             "chi-square lies within this bound (0: never; default: the scenario's)")
     parser.add_argument("--profile", action="store_true",
                         help="profile the station alone (cProfile on CPU time) and print its 15 costliest functions")
     add_policy_argument(parser)
@@ -176,6 +182,8 @@ def main() -> None:
         parser.error(f"--hidden-velocity-time must be > 0 (inf: constant), got {args.hidden_velocity_time}")
     if args.robot_margin_px not in (None, "none") and not (args.robot_margin_px.isdigit()):
         parser.error(f"--robot-margin-px must be a number of pixels >= 0 or none, got {args.robot_margin_px}")
+    if args.near_robot_gate is not None and not args.near_robot_gate >= 0:
+        parser.error(f"--near-robot-gate must be >= 0 (0: off), got {args.near_robot_gate}")
     if args.camera_size is not None and min(args.camera_size) < 16:
         parser.error(f"--camera-size must be at least 16 x 16 pixels, got {args.camera_size}")
     if args.tiny:
@@ -188,7 +196,8 @@ def main() -> None:
     size = "x".join(map(str, args.camera_size)) if args.camera_size else "320x240"
     print(f"{SCENARIO}: camera at 10 frames per second, {size} pixels, one core; {seed_range(args.seed, max(args.trials, 1))} seeds "
           f"(base {args.seed}); policy {policy.name}; the filter's hidden velocity time "
-          f"{loop.filter.hidden_velocity_time:g} s, robot margin {loop.robot_margin_px} px")
+          f"{loop.filter.hidden_velocity_time:g} s, robot margin {loop.robot_margin_px} px, near-robot gate "
+          f"{loop.filter.near_robot_gate:g}")
     profile = cProfile.Profile(time.process_time) if args.profile else None
     if profile:
         profile.enable()

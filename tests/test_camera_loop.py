@@ -26,11 +26,14 @@ class FilterRun:
         self.frame(0, RigidTransform(np.full(3, np.nan)), 0.0)
         self.simulator.Initialize()
 
-    def frame(self, k: int, X_WT: RigidTransform, confidence: float, topology: int = 0) -> None:
+    def frame(self, k: int, X_WT: RigidTransform, confidence: float, topology: int = 0,
+              near_robot_confidence: float = 0.0) -> None:
         """Frame ``k`` (at k * PERIOD) measured as ``X_WT``; the filter's outputs just after it."""
         self.filter.GetInputPort("X_WT_measured").FixValue(self.context, X_WT)
         self.filter.GetInputPort("confidence").FixValue(self.context, [confidence])
         self.filter.GetInputPort("topology").FixValue(self.context, [float(topology)])
+        if self.filter.HasInputPort("near_robot_confidence"):
+            self.filter.GetInputPort("near_robot_confidence").FixValue(self.context, [near_robot_confidence])
         self.simulator.AdvanceTo(k * PERIOD + 1e-6)
 
     def output(self, name: str):
@@ -121,6 +124,43 @@ def test_a_low_confidence_frame_is_no_measurement_and_an_outlier_is_rejected_unt
     assert np.linalg.norm(run.output("X_WT").translation() - far.translation()) < 1e-9
 
 
+def test_the_near_robot_gate_measures_a_frame_near_the_robot_only_when_it_agrees_with_the_prediction():
+    """A hand drifting at 5 cm/s that stops where the robot is at it (its frames near the robot:
+    confidence 0, near-robot confidence 1): without the gate the filter predicts on through them;
+    with it frames 1 mm from the hand are measured (the filter stops with the hand), a frame 5 cm
+    off is not (no measurement: the target stays), and the next consistent frame is measured again."""
+    velocity = np.array([0.05, 0.0, -0.02])
+    stop = X_WWAIT.translation() + velocity * 14 * PERIOD
+    runs = {gate: FilterRun(TargetFilterConfig(near_robot_gate=gate)) for gate in (0.0, 6.25)}
+    assert not runs[0.0].filter.HasInputPort("near_robot_confidence")
+    rng = np.random.default_rng(3)
+    at = lambda p: RigidTransform(X_WWAIT.rotation(), p + rng.normal(scale=FRAME_NOISE, size=3))  # noqa: E731
+    for k in range(15):
+        seen = at(X_WWAIT.translation() + velocity * k * PERIOD)
+        for run in runs.values():
+            run.frame(k, seen, 1.0)
+    for k in range(15, 20):
+        near = at(stop)
+        for run in runs.values():
+            run.frame(k, near, 0.0, near_robot_confidence=1.0)
+    assert runs[0.0].output("occluded")[0] == 1.0 and runs[6.25].output("occluded")[0] == 0.0
+    errors = {gate: np.linalg.norm(run.output("X_WT").translation() - stop) for gate, run in runs.items()}
+    assert errors[6.25] < 0.005 < 0.01 < errors[0.0], errors
+    run = runs[6.25]
+    run.frame(20, RigidTransform(X_WWAIT.rotation(), stop + [0.0, 0.05, 0.0]), 0.0, near_robot_confidence=1.0)
+    assert run.output("occluded")[0] == 1.0 and np.linalg.norm(run.output("X_WT").translation() - stop) < 0.005
+    run.frame(21, at(stop), 0.0, near_robot_confidence=1.0)
+    assert run.output("occluded")[0] == 0.0 and np.linalg.norm(run.output("X_WT").translation() - stop) < 0.005
+
+
+def test_the_near_robot_gate_is_refused_below_zero_or_above_the_outlier_gate():
+    assert TargetFilterConfig(near_robot_gate=6.25).validate().near_robot_gate == 6.25
+    for gate in (-1.0, 2 * TargetFilterConfig().innovation_gate):
+        with pytest.raises(ValueError, match="near_robot_gate must be in"):
+            TargetFilterConfig(near_robot_gate=gate).validate()
+    assert TargetFilterConfig(innovation_gate=0.0, near_robot_gate=100.0).validate().near_robot_gate == 100.0
+
+
 def test_a_new_topology_restarts_the_filter_at_its_target():
     run = FilterRun()
     for k in range(5):
@@ -178,6 +218,7 @@ def test_the_first_evidence_sets_the_topology_and_uncertain_holds_until_then():
     ("{camera_loop: {enabled: true, filter: {reacquire_frames: 0}}}", "reacquire_frames"),
     ("{camera_loop: {enabled: true, filter: {hidden_velocity_time: 0}}}", "hidden_velocity_time must be > 0"),
     ("{camera_loop: {enabled: true, robot_margin_px: -1}}", "robot_margin_px must be >= 0 or null"),
+    ("{camera_loop: {enabled: true, filter: {near_robot_gate: -1}}}", "camera_loop.target filter: near_robot_gate"),
     ("{target_from_keypoints: false}", "camera_loop needs keypoints_camera"),
 ])
 def test_bad_camera_loop_settings_are_refused_clearly(text, message):

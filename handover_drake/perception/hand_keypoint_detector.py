@@ -17,7 +17,7 @@ from handover_drake.perception.detector import (
 )
 
 STATUS_CODES: tuple[DetectionStatus, ...] = tuple(DetectionStatus)  # status output value = index here
-_STATUS = 3 * NUM_KEYPOINTS  # the state: p_WK, the status, the confidence
+_STATUS = 3 * NUM_KEYPOINTS  # the state: p_WK, the status, the confidence, the near-robot confidence
 ROBOT_MARGIN_PX = 4  # pixels: a keypoint this near a robot pixel counts as hidden by the robot
 
 
@@ -26,7 +26,8 @@ class HandKeypointDetector(LeafSystem):
     ``X_WB`` (RigidTransform: the camera body pose, e.g. an RgbdSensor's body pose port);
     outputs ``p_WK`` (63: the 21 keypoints, world frame, row-major (21, 3)), ``status``
     (1: the index of the detection's ``DetectionStatus`` in ``STATUS_CODES``) and
-    ``confidence`` (1: the latest frame's mean keypoint confidence, 0 when it found no hand).
+    ``confidence`` (1: the latest frame's mean keypoint confidence, 0 when it found no hand) and
+    ``near_robot_confidence`` (1: that of a frame the robot rule below discarded, else 0).
 
     Every ``period_s`` (and at initialization) a discrete update runs ``backend.detect``
     on the images with ``intrinsics`` and stores the result in the state; the outputs
@@ -44,7 +45,9 @@ class HandKeypointDetector(LeafSystem):
     robot hiding the hand is detected too: a frame in which any of the last found keypoints
     lies within ``robot_margin_px`` pixels (default ``ROBOT_MARGIN_PX``; None: no such rule) of a
     robot pixel has confidence 0 (no measurement: with the robot at the hand, a fit on the skin
-    colour's segmentation put the fingers 2-5 cm wrong at a good RMS).
+    colour's segmentation put the fingers 2-5 cm wrong at a good RMS); its fit's confidence is
+    ``near_robot_confidence``, for a consumer that checks such a frame itself (``TargetPoseFilter``'s
+    ``near_robot_gate``).
 
     ``hand_labels`` (the render labels of the hand's bodies; needs ``self_labels`` and a backend
     with ``detect_pixels``, the rendered detector) segments the hand by its labels instead of its
@@ -76,12 +79,13 @@ class HandKeypointDetector(LeafSystem):
         if len(self._self_labels):
             self._label = self.DeclareAbstractInputPort("label_image", AbstractValue.Make(ImageLabel16I()))
         initial = np.concatenate([np.full(3 * NUM_KEYPOINTS, np.nan),
-                                  [STATUS_CODES.index(DetectionStatus.NO_HAND), 0.0]])
+                                  [STATUS_CODES.index(DetectionStatus.NO_HAND), 0.0, 0.0]])
         self._state = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         for name, part in (("p_WK", slice(0, _STATUS)), ("status", slice(_STATUS, _STATUS + 1)),
-                           ("confidence", slice(_STATUS + 1, _STATUS + 2))):
+                           ("confidence", slice(_STATUS + 1, _STATUS + 2)),
+                           ("near_robot_confidence", slice(_STATUS + 2, _STATUS + 3))):
             self.DeclareVectorOutputPort(name, BasicVector(part.stop - part.start),
                                          lambda c, o, part=part: o.SetFromVector(
                                              c.get_discrete_state(self._state).value()[part]),
@@ -111,9 +115,10 @@ class HandKeypointDetector(LeafSystem):
                 rgb = np.where(robot[:, :, None], 0, rgb).astype(np.uint8)
             detection = self._backend.detect(rgb, depth, self._intrinsics)
         p_WK = X_WC.multiply(detection.keypoints_C.T).T.reshape(-1) if detection.found else previous[:_STATUS]
-        confidence = float(np.mean(detection.confidence)) if detection.found and hidden == 0.0 else 0.0
+        fit_confidence = float(np.mean(detection.confidence)) if detection.found else 0.0
+        confidence, near_robot = (fit_confidence, 0.0) if hidden == 0.0 else (0.0, fit_confidence)
         discrete_state.get_mutable_vector(self._state).SetFromVector(
-            np.concatenate([p_WK, [STATUS_CODES.index(detection.status), confidence]]))
+            np.concatenate([p_WK, [STATUS_CODES.index(detection.status), confidence, near_robot]]))
         return EventStatus.Succeeded()
 
     def _hidden_by_robot(self, robot: np.ndarray, X_WC: RigidTransform, p_WK: np.ndarray) -> float:

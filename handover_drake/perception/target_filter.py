@@ -18,6 +18,12 @@ config's divided by its confidence. A measurement whose innovation lies beyond t
 frames in a row were: then the filter starts again at the measurement. A change of the
 ``topology`` input (the grasp, hence the target, changed) starts it again too.
 
+With a ``near_robot_gate`` (> 0) a frame the robot may hide (the detector's
+``near_robot_confidence``: its keypoints touch the robot's pixels, so its confidence is 0) is
+measured when it agrees with the prediction: its innovation within that chi-square bound, with
+the same noise model; one that does not is no measurement (it neither starts nor restarts the
+filter, nor counts towards ``reacquire_frames``).
+
 Drake's own estimators (``SteadyStateKalmanFilter``, ``LuenbergerObserver``) keep a fixed gain,
 so their uncertainty cannot grow through an occlusion: this one propagates its covariance.
 """
@@ -46,7 +52,9 @@ class TargetFilterConfig:
     chi-square bound of an accepted innovation (0: no gate); ``reacquire_frames``: rejected
     frames in a row after which the filter starts again at the measurement;
     ``hidden_velocity_time`` (s): the e-folding time of the velocities while the filter predicts
-    without a measurement (inf: they stay as they were). ``acceleration``
+    without a measurement (inf: they stay as they were); ``near_robot_gate``: the chi-square
+    bound within which a frame near the robot is measured (0: never, such frames are no
+    measurement; at most ``innovation_gate`` where that is set). ``acceleration``
     0.5 was chosen among 0.25-2 on validation draws of reach paths (seeds 100-104) measured with
     1 mm of noise (the rendered detector's at the waiting hand): the smallest that follows a
     reach to within 1 cm half-way between frames (9 mm; 0.25: 18 mm), its speed estimate of the
@@ -64,6 +72,7 @@ class TargetFilterConfig:
     innovation_gate: float = CHI2_3DOF_999
     reacquire_frames: int = 3
     hidden_velocity_time: float = float("inf")
+    near_robot_gate: float = 0.0
 
     def validate(self) -> "TargetFilterConfig":
         """Raises ValueError naming the first setting that makes no sense; returns self."""
@@ -78,6 +87,9 @@ class TargetFilterConfig:
         if not self.hidden_velocity_time > 0:
             raise ValueError(f"target filter: hidden_velocity_time must be > 0 (inf: constant), got "
                              f"{self.hidden_velocity_time}")
+        if self.near_robot_gate < 0 or (self.innovation_gate > 0 and self.near_robot_gate > self.innovation_gate):
+            raise ValueError(f"target filter: near_robot_gate must be in [0, innovation_gate "
+                             f"{self.innovation_gate:g}] (0: off), got {self.near_robot_gate}")
         if self.reacquire_frames < 1:
             raise ValueError(f"target filter: reacquire_frames must be >= 1, got {self.reacquire_frames}")
         return self
@@ -133,8 +145,10 @@ STATE_SIZE = 95
 
 class TargetPoseFilter(LeafSystem):
     """Inputs ``X_WT_measured`` (abstract RigidTransform: a frame's target estimate; a NaN
-    position: none), ``confidence`` (1: the frame's, in [0, 1]) and ``topology`` (1: the grasp's
-    index; a change restarts the filter). A discrete update every ``period_s`` (offset
+    position: none), ``confidence`` (1: the frame's, in [0, 1]), ``topology`` (1: the grasp's
+    index; a change restarts the filter) and, with the config's ``near_robot_gate``,
+    ``near_robot_confidence`` (1: the confidence of a frame the robot may hide, its
+    ``confidence`` then 0; module docstring). A discrete update every ``period_s`` (offset
     ``offset_s``) filters the frame (module docstring). Outputs, predicted to the context's time
     from the last frame: ``X_WT`` (abstract RigidTransform; before the first accepted frame the
     measured input itself), ``velocity`` (6: angular then translational, world frame, rad/s and
@@ -151,6 +165,8 @@ class TargetPoseFilter(LeafSystem):
         self._measured = self.DeclareAbstractInputPort("X_WT_measured", AbstractValue.Make(RigidTransform()))
         self._confidence = self.DeclareVectorInputPort("confidence", 1)
         self._topology = self.DeclareVectorInputPort("topology", 1)
+        self._near_robot = (self.DeclareVectorInputPort("near_robot_confidence", 1) if config.near_robot_gate > 0
+                            else None)
         initial = np.zeros(STATE_SIZE)
         initial[_R] = np.eye(3).reshape(-1)
         initial[_TOPOLOGY] = -1.0
@@ -176,30 +192,34 @@ class TargetPoseFilter(LeafSystem):
         X_meas = self._measured.Eval(context)
         confidence = float(self._confidence.Eval(context)[0])
         topology = float(self._topology.Eval(context)[0])
-        usable = bool(np.all(np.isfinite(X_meas.translation()))) and confidence >= max(c.min_confidence, 1e-9)
+        found = bool(np.all(np.isfinite(X_meas.translation())))
+        usable = found and confidence >= max(c.min_confidence, 1e-9)
+        near = 0.0 if self._near_robot is None or usable else float(self._near_robot.Eval(context)[0])
+        near_robot = found and near >= max(c.min_confidence, 1e-9) and s[_STARTED] == 1.0 and topology == s[_TOPOLOGY]
         if s[_STARTED] == 0.0 or (usable and topology != s[_TOPOLOGY]):
             if usable:  # the first frame, or a new grasp: its target, keeping the hand's velocity
                 self._start(s, t, X_meas, topology, s[_V] if s[_STARTED] else np.zeros(3))
                 discrete_state.set_value(self._state, s)
             return EventStatus.Succeeded()
         dt = t - s[_T]
-        gate = c.innovation_gate
-        scale = 1.0 / np.sqrt(confidence) if usable else 1.0
+        measured = usable or near_robot
+        gate = c.innovation_gate if usable else c.near_robot_gate
+        scale = 1.0 / np.sqrt(confidence if usable else near) if measured else 1.0
         R = RotationMatrix(s[_R].reshape(3, 3))
-        rate_time = np.inf if usable else c.hidden_velocity_time
+        rate_time = np.inf if measured else c.hidden_velocity_time
         x_p, P_p, accepted_p = constant_velocity_step(
             np.concatenate([s[_P], s[_V]]), s[_COV_P].reshape(6, 6), dt, c.acceleration,
-            X_meas.translation() if usable else None, c.position_noise * scale, gate, rate_time)
-        z_R = _rotation_vector(X_meas.rotation() @ R.inverse()) if usable else None
+            X_meas.translation() if measured else None, c.position_noise * scale, gate, rate_time)
+        z_R = _rotation_vector(X_meas.rotation() @ R.inverse()) if measured else None
         x_r, P_r, accepted_r = constant_velocity_step(
             np.concatenate([np.zeros(3), s[_W]]), s[_COV_R].reshape(6, 6), dt, c.angular_acceleration,
             z_R, c.orientation_noise * scale, gate, rate_time)
-        outlier = usable and not (accepted_p and accepted_r)
-        if outlier and s[_REJECTED] + 1 >= c.reacquire_frames:  # the hand is elsewhere: start again there
+        outlier = measured and not (accepted_p and accepted_r)
+        if outlier and usable and s[_REJECTED] + 1 >= c.reacquire_frames:  # the hand is elsewhere: start again there
             self._start(s, t, X_meas, topology, s[_V])
             discrete_state.set_value(self._state, s)
             return EventStatus.Succeeded()
-        s[_REJECTED] = s[_REJECTED] + 1 if outlier else 0.0
+        s[_REJECTED] = s[_REJECTED] + 1 if outlier and usable else 0.0
         if outlier:  # the prediction alone, for both parts
             x_p, P_p, _ = constant_velocity_step(np.concatenate([s[_P], s[_V]]), s[_COV_P].reshape(6, 6), dt,
                                                  c.acceleration, rate_time=c.hidden_velocity_time)
@@ -208,7 +228,7 @@ class TargetPoseFilter(LeafSystem):
         s[_T], s[_P], s[_V] = t, x_p[:3], x_p[3:]
         s[_R] = (rotation_from_vector(x_r[:3]) @ R).matrix().reshape(-1)
         s[_W], s[_COV_P], s[_COV_R] = x_r[3:], P_p.reshape(-1), P_r.reshape(-1)
-        s[_MEASURED] = float(usable and not outlier)
+        s[_MEASURED] = float(measured and not outlier)
         discrete_state.set_value(self._state, s)
         return EventStatus.Succeeded()
 

@@ -9,7 +9,8 @@ With ``Scenario.camera_loop.enabled`` the station wires, each frame of the camer
     the hand's base position too: the hand moves) -> GraspTopologyClassifier -> TopologyEvidence (the topology changes only after
     ``topology_frames`` frames of evidence) -> ObjectPoseEstimator (eq. 1 and the refinement)
     -> TargetPoseFilter (``perception.target_filter``: constant velocity, predicting through
-    frames the robot hides or the fit doubts)
+    frames the robot hides or the fit doubts; with ``filter.near_robot_gate`` measuring a frame
+    near the robot that agrees with its prediction)
 
 Each stage updates ``STAGE_DELAY`` s after the one before it, so that one frame runs through
 the chain within a millisecond of being taken. The filtered pose is the station's
@@ -121,6 +122,9 @@ def add_camera_loop(builder: DiagramBuilder, scenario, station_plant, sensor, ca
     builder.Connect(estimator.GetOutputPort("X_WT"), target_filter.GetInputPort("X_WT_measured"))
     builder.Connect(confidence, target_filter.GetInputPort("confidence"))
     builder.Connect(evidence.GetOutputPort("topology"), target_filter.GetInputPort("topology"))
+    if loop.filter.near_robot_gate > 0:
+        builder.Connect(detector.GetOutputPort("near_robot_confidence"),
+                        target_filter.GetInputPort("near_robot_confidence"))
     for port, name in ((keypoints, "camera_keypoints.p_WK"), (detector.GetOutputPort("status"), "camera_keypoints.status"),
                        (confidence, "camera_keypoints.confidence"),
                        (evidence.GetOutputPort("topology"), "grasp.topology"),
