@@ -188,7 +188,8 @@ class ReceiverPath:
     """One trial's motion of the receiver's hand: ``X_WHand(t)`` (the waiting pose
     ``X_WWait`` moved by the sum of the ``components``' offsets), ``velocity(t)`` (m/s,
     world), ``topology_at(t)`` (``grasps``: (time, topology) from time 0, in order; the hand
-    re-shapes to each for ``reshape_duration`` s from its time: ``reshape_fraction(t)``),
+    re-shapes to each for ``reshape_duration`` s from its time: ``reshape_fraction(t)``,
+    ``posture_at(t, ...)``),
     ``phase_at(t)`` (what the hand is doing), ``is_static``;
     ``as_piecewise_pose()`` the pose as a Drake ``PiecewisePose``."""
 
@@ -229,6 +230,12 @@ class ReceiverPath:
         if self.reshape_duration <= 0:
             return 1.0
         return float(minimum_jerk((t - self.grasps[-1][0]) / self.reshape_duration)[0])
+
+    def posture_at(self, t: float, waiting, new_waiting) -> np.ndarray:
+        """The hand's joints at ``t`` on its way from ``waiting`` to its last grasp's
+        ``new_waiting`` posture: the two blended by ``reshape_fraction(t)``."""
+        fraction = self.reshape_fraction(t)
+        return (1.0 - fraction) * np.asarray(waiting, dtype=float) + fraction * np.asarray(new_waiting, dtype=float)
 
     def phase_at(self, t: float) -> str:
         """What the hand is doing at ``t`` (one of ``PHASES``, the first that applies): re-shaping

@@ -177,10 +177,9 @@ def _advance_moving(simulator, station, station_context, moving: MovingHand, wai
         time = min(time + PLACEMENT_PERIOD, end)
         simulator.AdvanceTo(time)
         station.place_receiver(station_context, moving.path.X_WHand(time))
-        fraction = moving.path.reshape_fraction(time)
-        if fraction > 0:
+        if moving.path.reshape_fraction(time) > 0:
             station.GetInputPort("receiver.position").FixValue(
-                station_context, (1.0 - fraction) * waiting + fraction * np.asarray(moving.regrasp[0]))
+                station_context, moving.path.posture_at(time, waiting, moving.regrasp[0]))
 
 
 def _hand_speed(station, station_context, moving: MovingHand) -> float:

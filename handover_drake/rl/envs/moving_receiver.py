@@ -9,7 +9,7 @@ re-shapes to the new topology's waiting posture opened for the object the robot 
 (``station.receiver_target.opened_posture``, once per trial: the new topology's template is
 made for its own object, and the held object at its new target keeps ``station.receiver_target.REGRASP_ROOM`` from
 the hand as the training's static receivers do; the joints on a minimum-jerk profile over the
-path's ``reshape_duration``, ``ReceiverPath.reshape_fraction``, handed to ``set_posture``:
+path's ``reshape_duration``, ``ReceiverPath.posture_at``, handed to ``set_posture``:
 the kinematic fidelity sets the joints, the dynamic one commands them), and the new
 topology's target, for the object the robot holds (``station.receiver_target``'s
 ``object_name``), is estimated again from the hand's keypoints at each call (the ``receiver.keypoints`` port
@@ -70,10 +70,9 @@ class MovingReceiver:
         X_Displacement = X_WHand @ self._X_WWait.inverse()
         if self._regrasp is not None and time >= self.path.grasps[1][0]:
             topology, _, closed = self._regrasp
-            fraction = self.path.reshape_fraction(time)
-            if fraction >= 1.0:
+            if self.path.reshape_fraction(time) >= 1.0:
                 self._regrasp = None
-            self._set_posture((1.0 - fraction) * self._waiting + fraction * self.regrasp_posture)
+            self._set_posture(self.path.posture_at(time, self._waiting, self.regrasp_posture))
             self.closed_posture = closed
             self._X_WT_wait = receiver_target(self._station, self._station_context, topology, self._target_source,
                                               self._station.scenario.object_name)
