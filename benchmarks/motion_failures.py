@@ -1,7 +1,7 @@
 """Why trials with a moving receiver fail: each regrasp's way to its new target, and where touches happen.
 
     python benchmarks/motion_failures.py [--run-dir shipped_following] [--trials 20] [--motions regrasp mixed]
-        [--topologies wc wh ...] [--seed 0] [--shield MM | --no-shield] [--tiny]
+        [--topologies wc wh ...] [--seed 0] [--shield MM | --no-shield] [--way-in MM] [--tiny]
 
 Runs the evaluation's trials (``evaluation.protocol.run_trial``, kinematic fidelity, behind
 the clearance shield of ``--shield``, default the headline protocol's) of the policy of
@@ -17,7 +17,8 @@ target (median mm and the share below 0, where it overlaps the fingers;
 simulated time left after the re-shaping, the distance (mm) and the largest orientation error
 (rad) at the end (medians), and the share that came nearer the target after the re-shaping. Then per motion kind the touches (the robot or the object touching the hand) by
 what the hand was doing (``hand.receiver_motion.ReceiverPath.phase_at``) and whether its grasp
-had changed, and a one-line summary. ``--tiny``: one regrasp trial of wc (seconds).
+had changed, and a one-line summary. ``--way-in``: how far back (mm) the held object goes before a
+regrasp's new target (``HandoverEnvConfig.regrasp_way_in``; default the env's). ``--tiny``: one regrasp trial of wc (seconds).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from pydrake.solvers import Solve
 from handover_drake.control.twist_command import CONTROL_PERIOD
 from handover_drake.evaluation.protocol import make_trial_env, run_trial
 from handover_drake.evaluation.runner import EvaluationSettings
+from handover_drake.geometry import pose_error
 from handover_drake.hand.receiver_motion import MOTION_KINDS
 from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.rl.config import read_run_config
@@ -43,6 +45,7 @@ from handover_drake.rl.run_folder import load_trained_policy
 from handover_drake.trials.defaults import SHIELD_MARGIN
 from handover_drake.trials.outcome import Status
 from handover_drake.trials.seeds import seed_range, trial_seed
+from handover_drake.tuning import REGRASP_WAY_IN
 
 IK_POSITION_TOLERANCE = 0.002  # m
 IK_ORIENTATION_TOLERANCE = 0.02  # rad
@@ -66,30 +69,33 @@ def reachable(backend, X_WT) -> bool:
 
 
 def trace_trial(env, policy, seed: int) -> dict:
-    """One evaluation trial from ``seed`` with its trace (module docstring)."""
+    """One evaluation trial from ``seed`` with its trace (module docstring). A regrasp's
+    distances, angle and turn are to the new grasp's own target (``regrasp_target``), not to a
+    backed-off one on the way in (``HandoverEnvConfig.regrasp_way_in``)."""
     handover, steps = env.unwrapped, []
-    targets = []
 
     def on_step(step: int, info: dict) -> None:
-        steps.append((step * CONTROL_PERIOD, info["distance"], float(np.max(np.abs(info["orientation_error"])))))
-        targets.append(handover.backend.X_WT)
+        X_WT_new = handover.backend.regrasp_target
+        steps.append((step * CONTROL_PERIOD, handover.backend.X_WT,
+                      None if X_WT_new is None else pose_error(handover.backend.X_WO, X_WT_new)[0]))
 
     outcome = run_trial(env, policy, seed, on_step=on_step)
     path, backend = handover.path, handover.backend
     row = {"topology": outcome.topology, "status": outcome.status, "touched": outcome.touched,
-           "time": outcome.sim_time, "distance": outcome.position_error,
-           "angle": float(np.max(np.abs(outcome.orientation_error))), "arrived": outcome.regrasp_arrived,
+           "time": outcome.sim_time, "arrived": outcome.regrasp_arrived,
            "phase": path.phase_at(outcome.sim_time) if path is not None else "still",
            "changed": path is not None and path.topology_at(outcome.sim_time) != outcome.topology}
     if row["arrived"] is not None:
         change, done = path.grasps[1][0], path.grasps[1][0] + path.reshape_duration
-        before = [X for (t, _, _), X in zip(steps, targets) if t < change]
-        after = [(d, X) for (t, d, _), X in zip(steps, targets) if t >= done]
-        turned = before[-1].rotation().InvertAndCompose(targets[-1].rotation()).ToAngleAxis().angle() if before else 0.0
+        X_WT_new = backend.regrasp_target
+        before = [X for t, X, _ in steps if t < change]
+        after = [d for t, _, d in steps if t >= done and d is not None]
+        turned = before[-1].rotation().InvertAndCompose(X_WT_new.rotation()).ToAngleAxis().angle() if before else 0.0
+        distance, orientation_error = pose_error(backend.X_WO, X_WT_new)
         row.update(new=path.grasps[1][1], left=outcome.sim_time - done, turned=np.degrees(turned),
-                   reachable=reachable(backend, backend.X_WT),
-                   clearance=backend.object_clearance(backend.X_WT),
-                   nearer=bool(after) and outcome.position_error < after[0][0])
+                   reachable=reachable(backend, X_WT_new), clearance=backend.object_clearance(X_WT_new),
+                   distance=distance, angle=float(np.max(np.abs(orientation_error))),
+                   nearer=bool(after) and distance < after[0])
     return row
 
 
@@ -128,6 +134,9 @@ def main() -> None:
     shield.add_argument("--shield", type=float, metavar="MM", default=1000 * SHIELD_MARGIN,
                         help=f"the clearance shield's margin, mm (default {1000 * SHIELD_MARGIN:g})")
     shield.add_argument("--no-shield", action="store_true", help="without the clearance shield")
+    parser.add_argument("--way-in", type=float, metavar="MM", default=1000 * REGRASP_WAY_IN,
+                        help="how far back the held object goes before a regrasp's new target, mm "
+                             f"(default {1000 * REGRASP_WAY_IN:g}; 0: straight in)")
     parser.add_argument("--tiny", action="store_true", help="one regrasp trial of wc (seconds)")
     args = parser.parse_args()
     if args.tiny:
@@ -137,13 +146,15 @@ def main() -> None:
     shield_margin = None if args.no_shield else args.shield / 1000
     policy = load_trained_policy(args.run_dir)
     print(f"{policy.name}; kinematic fidelity; "
-          f"{'no shield' if shield_margin is None else f'shield {1000 * shield_margin:g} mm'}; validation seeds "
+          f"{'no shield' if shield_margin is None else f'shield {1000 * shield_margin:g} mm'}; "
+          f"regrasp way in {args.way_in:g} mm; validation seeds "
           f"from {args.seed}, {args.trials} trials x {len(args.topologies)} topologies per motion")
     summary = []
     for motion in args.motions:
         settings = EvaluationSettings(run_dir=args.run_dir, trials=args.trials, seed=args.seed, fidelity="kinematic",
                                       motion=motion, shield_margin=shield_margin).validated()
-        config = settings.trial_env_config(read_run_config(settings.run_dir).env)
+        config = settings.trial_env_config(read_run_config(settings.run_dir).env).replace(
+            regrasp_way_in=args.way_in / 1000)
         rows = []
         for topology in args.topologies:
             env = make_trial_env(config.replace(topologies=[topology]))

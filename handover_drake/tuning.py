@@ -61,3 +61,10 @@ CLOSING_GATE = 0.003
 # at 30 x 1 and 30 x 3; the lighter synthetic weight taken).
 GATE_L2: float = 30.0
 GATE_SYNTHETIC_WEIGHT: float = 1.0
+
+# m: how far back from a regrasp's new target the held object goes, on the clearest way in, before going
+# in (rl.envs.moving_receiver; HandoverEnvConfig.regrasp_way_in): of 0, 30, 40, 50, 60, 70, 100 mm on the
+# validation regrasp trials (20 x 6, shipped_following, behind the 1 mm shield), the most arrived
+# (85 %; 0 mm: 61 %) and the most mixed successes (98.3 %, of 0 / 30 / 50 mm): benchmarks/motion_failures.py
+# --way-in (docs/results/receiver_motion.md, "The way in")
+REGRASP_WAY_IN = 0.05

@@ -259,7 +259,7 @@ def test_the_reshaped_hand_leaves_the_held_object_room_at_its_new_target():
     assert not np.allclose(opened, env.regrasp[1])  # the template leaves the disk no room: opened
     while env.backend.time < change + env.path.reshape_duration + 0.1:
         env.step(np.zeros(6))
-    assert env.backend.object_clearance(env.backend.X_WT) >= REGRASP_ROOM
+    assert env.backend.object_clearance(env.backend.regrasp_target) >= REGRASP_ROOM
     again = HandoverEnv(topologies=["rc"], motion="regrasp")
     again.reset(seed=1)
     np.testing.assert_array_equal(again.backend._moving.regrasp_posture, opened)  # drawn once per seed
@@ -370,3 +370,58 @@ def test_every_receiver_hand_moves(receiver):
     while moving.backend.time < reach.start + reach.duration:
         moving.step(np.zeros(6))
     np.testing.assert_allclose(moving.backend.X_WT.translation(), still.backend.X_WT.translation(), atol=1e-9)
+
+
+def test_a_regrasp_target_comes_in_from_its_way_in_and_turns_the_card_away_from_the_hand():
+    from handover_drake.geometry import vector_length
+    from handover_drake.grasp.object_symmetry import equivalent_poses
+    from handover_drake.rl.envs.handover_env import HandoverEnv
+    from handover_drake.tuning import REGRASP_WAY_IN
+
+    env = HandoverEnv(topologies=["wt"], motion="regrasp")  # wt -> rp: the robot holds the card
+    assert env.config.regrasp_way_in == REGRASP_WAY_IN > 0
+    env.reset(seed=0)
+    change = env.path.grasps[1][0]
+    assert env.backend.regrasp_target is None
+    while env.backend.time < change + env.path.reshape_duration + 0.1:
+        env.step(np.zeros(6))
+    backend, moving = env.backend, env.backend._moving
+    X_WT_new, X_WT = backend.regrasp_target, backend.X_WT
+    # backed off: the new target's orientation, REGRASP_WAY_IN from it, the held object clearer there
+    np.testing.assert_allclose(X_WT.rotation().matrix(), X_WT_new.rotation().matrix(), atol=1e-12)
+    assert vector_length(X_WT.translation() - X_WT_new.translation()) == pytest.approx(REGRASP_WAY_IN)
+    assert backend.object_clearance(X_WT) > backend.object_clearance(X_WT_new)
+    # the card turned so that the robot's hand is farthest from the receiver's of the card's equal poses
+    X_OH, p_WHand = backend.station.handles.X_HO.inverse(), env.path.X_WHand(backend.time).translation()
+    distances = [vector_length((X @ X_OH).translation() - p_WHand) for X in equivalent_poses(X_WT_new, "card")]
+    assert vector_length((X_WT_new @ X_OH).translation() - p_WHand) == pytest.approx(max(distances))
+    assert max(distances) > min(distances)
+    # once the object reaches the backed-off target, the target is the new grasp's, and stays so
+    time = backend.time
+    np.testing.assert_allclose(moving.place(time, X_WT).GetAsMatrix4(), X_WT_new.GetAsMatrix4(), atol=1e-12)
+    far = RigidTransform(X_WT.translation() + [-0.3, 0.0, 0.0])
+    np.testing.assert_allclose(moving.place(time, far).GetAsMatrix4(), X_WT_new.GetAsMatrix4(), atol=1e-12)
+
+    straight = HandoverEnv(topologies=["wt"], motion="regrasp", regrasp_way_in=0.0)  # straight in
+    straight.reset(seed=0)
+    while straight.backend.time < change + straight.path.reshape_duration + 0.1:
+        straight.step(np.zeros(6))
+    np.testing.assert_allclose(straight.backend.X_WT.GetAsMatrix4(), straight.backend.regrasp_target.GetAsMatrix4())
+    with pytest.raises(ValueError, match="regrasp_way_in"):
+        HandoverEnv(topologies=["wt"], regrasp_way_in=-0.01)
+
+
+def test_the_reshaped_hand_opens_its_thumb_where_opening_the_fingers_leaves_no_room():
+    from handover_drake.rl.envs.handover_env import HandoverEnv
+    from handover_drake.station.receiver_target import REGRASP_ROOM
+
+    env = HandoverEnv(topologies=["rp"], motion="regrasp")  # rp -> wt: the pen in a lateral pinch
+    env.reset(seed=1)  # a receiver whose wt fingers, opened alone, leave the pen no 2 mm
+    assert env.path.grasps[1][1] == "wt"
+    _, waiting, closed = env.regrasp
+    still = np.flatnonzero(np.asarray(closed) == np.asarray(waiting))  # the thumb's opposition, the spread
+    opened = env.backend._moving.regrasp_posture
+    assert len(still) and not np.allclose(opened[still], np.asarray(waiting)[still])
+    while env.backend.time < env.path.grasps[1][0] + env.path.reshape_duration + 0.1:
+        env.step(np.zeros(6))
+    assert env.backend.object_clearance(env.backend.regrasp_target) >= REGRASP_ROOM

@@ -16,30 +16,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from pydrake.geometry import Box, Cylinder, Sphere  # noqa: E402
-from pydrake.multibody.parsing import Parser  # noqa: E402
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph  # noqa: E402
-from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 
-from handover_drake.assets import add_package, model_url  # noqa: E402
-from handover_drake.files import write_atomic_with
+from handover_drake.files import write_atomic_with  # noqa: E402
 from handover_drake.grasp import TOPOLOGIES, get_topology  # noqa: E402
+from handover_drake.grasp.object_symmetry import object_shape  # noqa: E402
 from handover_drake.grasp.pose_estimation import estimate_object_pose  # noqa: E402
 from handover_drake.hand.keypoints import BONES, FINGER_CHAINS, WRIST  # noqa: E402
 from handover_drake.hand.receivers import DEFAULT_RECEIVER, RECEIVERS, get_receiver  # noqa: E402
 
 FINGER_COLOURS = {"thumb": "tab:red", "index": "tab:orange", "middle": "tab:green", "ring": "tab:purple",
                   "little": "tab:brown"}
-
-
-def object_shape(object_name: str):
-    """The collision shape (Sphere, Cylinder or Box) of ``models/sdf/objects/<object_name>.sdf``."""
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    (instance,) = add_package(Parser(plant)).AddModels(url=model_url(f"objects/{object_name}.sdf"))
-    plant.Finalize()
-    body = plant.GetBodyByName("object", instance)
-    (geometry_id,) = plant.GetCollisionGeometriesForBody(body)
-    return scene_graph.model_inspector().GetShape(geometry_id)
 
 
 def shape_wireframe(shape, n: int = 16) -> list[np.ndarray]:

@@ -30,12 +30,10 @@ from functools import cache
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.geometry import Box, Cylinder, SceneGraph, Sphere
+from pydrake.geometry import Box, Cylinder, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
 
-from handover_drake.assets import add_package, model_url
+from handover_drake.grasp.object_symmetry import object_shape
 from handover_drake.grasp.pose_estimation import estimate_object_pose
 from handover_drake.grasp.preprocessing import palm_frame, palm_normal
 from handover_drake.hand.keypoints import BONES, FINGERTIPS, KEYPOINT_INDEX, WRIST
@@ -112,20 +110,8 @@ def _shape_sdf(shape):
 @cache
 def object_sdf(object_name: str):
     """The signed distance function of the collision shape of ``models/sdf/objects/<name>.sdf``
-    (``_shape_sdf``: a function of the coordinate arrays x, y, z)."""
-    plant = MultibodyPlant(0.0)
-    scene_graph = SceneGraph()
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    model = add_package(Parser(plant)).AddModelsFromUrl(model_url(f"objects/{object_name}.sdf"))[0]
-    body = plant.GetBodyByName("object", model)
-    geometries = plant.GetCollisionGeometriesForBody(body)
-    if len(geometries) != 1:
-        raise ValueError(f"object {object_name!r} has {len(geometries)} collision shapes; refinement needs one")
-    inspector = scene_graph.model_inspector()
-    X_BG = inspector.GetPoseInFrame(geometries[0])
-    if not X_BG.IsExactlyIdentity():
-        raise ValueError(f"object {object_name!r}: its collision shape is not at the body frame")
-    return _shape_sdf(inspector.GetShape(geometries[0]))
+    (``grasp.object_symmetry.object_shape``; ``_shape_sdf``: a function of the coordinate arrays x, y, z)."""
+    return _shape_sdf(object_shape(object_name))
 
 
 def finger_points(keypoints: np.ndarray, finger_radius: float = DEFAULT_PALM.finger_radius) -> np.ndarray:

@@ -24,6 +24,7 @@ from handover_drake.hand.topologies import TOPOLOGIES
 from handover_drake.rl.envs.episodes import DEFAULT_START_NOISE
 from handover_drake.rl.envs.kinematic import DEFAULT_RESPONSE
 from handover_drake.station.receiver_target import TARGET_SOURCES
+from handover_drake.tuning import REGRASP_WAY_IN
 
 FIDELITIES = ("kinematic", "dynamic")
 # The dynamic fidelity's station scenario where the config names none: hydroelastic contact
@@ -63,7 +64,9 @@ class HandoverEnvConfig:
     ``motion``; empty: ``motion`` alone). ``observation``: the observation's version
     (``control.handover_observation.OBSERVATIONS``; "pose", the paper's 7-D, or
     "pose_velocity", with the target's velocity). ``receiver``: the receiver hand
-    (``hand.receivers``: a name or a short name; None: the scenario's).
+    (``hand.receivers``: a name or a short name; None: the scenario's). ``regrasp_way_in``:
+    where a moving receiver changes grasp, how far back the held object goes, on the clearest
+    way in, before the new grasp's target (``rl.envs.moving_receiver``; 0: straight in).
     """
 
     fidelity: str = "kinematic"
@@ -90,6 +93,7 @@ class HandoverEnvConfig:
     motion_mix: typing.List[str] = dataclasses.field(default_factory=list)
     observation: str = "pose"
     receiver: typing.Optional[str] = None
+    regrasp_way_in: float = REGRASP_WAY_IN
 
     def validated(self) -> "HandoverEnvConfig":
         """``self``, or ValueError naming the first bad field."""
@@ -122,6 +126,8 @@ class HandoverEnvConfig:
         if not set(self.motion_mix) <= set(MOTION_KINDS):
             raise ValueError(f"unknown motion_mix kinds {sorted(set(self.motion_mix) - set(MOTION_KINDS))}; "
                              f"expected kinds of {MOTION_KINDS}")
+        if self.regrasp_way_in < 0:
+            raise ValueError(f"regrasp_way_in must be >= 0 (m), got {self.regrasp_way_in}")
         if self.observation not in OBSERVATIONS:
             raise ValueError(f"unknown observation {self.observation!r}; expected one of {OBSERVATIONS}")
         return self

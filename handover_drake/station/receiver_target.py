@@ -1,6 +1,11 @@
-"""The target pose X_WT of an episode: always estimated from the receiver's keypoints."""
+"""The target pose X_WT of an episode: always estimated from the receiver's keypoints; and for a
+receiver who changes grasp, the posture that leaves the held object room (``opened_posture``) and
+the way in to its new target (``way_in_offset``)."""
 
 from __future__ import annotations
+
+import itertools
+from contextlib import contextmanager
 
 import numpy as np
 from pydrake.math import RigidTransform
@@ -14,6 +19,11 @@ TARGET_SOURCES = ("keypoints", "station")
 # the room every static training receiver keeps (receiver_clearance in rl/shipped*/config.yml)
 REGRASP_ROOM = 0.002
 REGRASP_OPENING_STEPS = 10  # the shares of the way to the open end that opened_posture tries
+# way_in's candidate directions (world): the 17 axis and diagonal directions with no component away from
+# the robot (it stands at -x), the robot's side first
+WAY_IN_DIRECTIONS = tuple(np.array(d) / np.linalg.norm(d) for d in itertools.product((-1.0, 0.0), (0.0, -1.0, 1.0),
+                                                                                      (0.0, -1.0, 1.0)) if any(d))
+WAY_IN_POINTS = 5  # the points along the way in at which way_in measures the held object's clearance
 
 
 def receiver_target(station, station_context, topology: str, source: str,
@@ -56,25 +66,61 @@ def opened_posture(station, station_context, topology: str, waiting, closed, sou
     (``receiver_target`` of the opened hand, ``source``) clears the hand by ``margin`` (m,
     ``station.contacts.object_clearance``): each joint moved from ``waiting`` toward its limit on
     the side away from ``closed`` (the open end), the share s = 0, 1/``steps``, ..., 1 of the way,
-    the first s that clears (the one of most room where none does). For the hand at its
-    waiting pose (where the keypoints put it); its joints in ``station_context`` are left as
-    they were."""
+    the first s that clears. Where none does, the joints that the closing leaves where they wait
+    (the thumb's opposition, the fingers' spread: no side is the open one) go along too, toward
+    their lower limits, else their upper ones, the first s that clears; the posture of most room
+    where none does. For the hand at its waiting pose (where the keypoints put it); its joints in
+    ``station_context`` are left as they were."""
+    receiver = station.handles.receiver_hand
+    waiting, closed = np.asarray(waiting, dtype=float), np.asarray(closed, dtype=float)
+    still = closed == waiting
+    opening = np.where(closed > waiting, receiver.lower, np.where(closed < waiting, receiver.upper, waiting))
+    open_ends = (opening, np.where(still, receiver.lower, opening), np.where(still, receiver.upper, opening))
+    best, best_clearance = waiting, -np.inf
+    with _posed_receiver(station, station_context) as pose:
+        for end, open_end in enumerate(open_ends):
+            for share in np.linspace(0.0, 1.0, steps + 1)[1 if end else 0:]:
+                q = waiting + share * (open_end - waiting)
+                pose(q)
+                X_WT = receiver_target(station, station_context, topology, source, object_name)
+                clearance = object_clearance(station, station_context, X_WT)
+                if clearance >= margin:
+                    return q
+                if clearance > best_clearance:
+                    best, best_clearance = q, clearance
+    return best
+
+
+def way_in_offset(station, station_context, topology: str, posture, source: str, object_name: str,
+           distance: float) -> np.ndarray:
+    """The offset (3, m, world) ``distance`` back from the target of ``topology`` for the object
+    ``object_name`` (``receiver_target``, ``source``) of the hand in ``posture`` at which the held
+    object, turned to the target's orientation, comes in along the clearest straight way: of
+    ``WAY_IN_DIRECTIONS``, the one whose least clearance to the hand
+    (``station.contacts.object_clearance``) at ``WAY_IN_POINTS`` points from the offset toward the
+    target (the target itself excluded) is largest, the first of equals. For the hand at its
+    waiting pose (a moving hand translates only: the offset holds wherever it is); its joints in
+    ``station_context`` are left as they were."""
+    if distance <= 0:
+        raise ValueError(f"way_in needs a positive distance, got {distance}")
+    with _posed_receiver(station, station_context) as pose:
+        pose(np.asarray(posture, dtype=float))
+        X_WT = receiver_target(station, station_context, topology, source, object_name)
+        shares = np.linspace(1.0, 0.0, WAY_IN_POINTS, endpoint=False)
+        least = [min(object_clearance(station, station_context, RigidTransform(
+            X_WT.rotation(), X_WT.translation() + share * distance * direction)) for share in shares)
+            for direction in WAY_IN_DIRECTIONS]
+    return distance * WAY_IN_DIRECTIONS[int(np.argmax(least))]
+
+
+@contextmanager
+def _posed_receiver(station, station_context):
+    """Yields ``pose(q)``, which sets the receiver's joints to ``q`` in ``station_context``; puts
+    them back as they were on leaving."""
     receiver, plant = station.handles.receiver_hand, station.plant()
     plant_context = station.GetMutableSubsystemContext(plant, station_context)
-    waiting, closed = np.asarray(waiting, dtype=float), np.asarray(closed, dtype=float)
-    open_end = np.where(closed > waiting, receiver.lower, np.where(closed < waiting, receiver.upper, waiting))
     positions = plant.GetPositions(plant_context, station.handles.receiver)
-    best, best_clearance = waiting, -np.inf
     try:
-        for share in np.linspace(0.0, 1.0, steps + 1):
-            q = waiting + share * (open_end - waiting)
-            receiver.set_posture(plant, plant_context, station.handles.receiver, q)
-            X_WT = receiver_target(station, station_context, topology, source, object_name)
-            clearance = object_clearance(station, station_context, X_WT)
-            if clearance >= margin:
-                return q
-            if clearance > best_clearance:
-                best, best_clearance = q, clearance
+        yield lambda q: receiver.set_posture(plant, plant_context, station.handles.receiver, q)
     finally:
         plant.SetPositions(plant_context, station.handles.receiver, positions)
-    return best

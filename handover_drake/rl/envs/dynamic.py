@@ -168,16 +168,18 @@ class DynamicHandover:
         if self.diagram.HasInputPort("target.V_WT"):
             self.diagram.GetInputPort("target.V_WT").FixValue(self._context, v_WT)
 
-    def follow(self, path: ReceiverPath, regrasp: tuple | None = None) -> None:
+    def follow(self, path: ReceiverPath, regrasp: tuple | None = None, way_in: float = 0.0) -> None:
         """From now (after ``reset``, at time 0) the receiver moves on ``path`` (module
-        docstring); ``regrasp``: (topology, waiting posture, closed posture) of its new grasp."""
+        docstring); ``regrasp``: (topology, waiting posture, closed posture) of its new grasp;
+        ``way_in``: how far back (m) the held object goes before its new target."""
         if path.is_static:
             return
         spec, target_source = self._episode
         self._moving = MovingReceiver(
             self.station, self._station_context, self._plant_context, path, self.X_WT, target_source,
             spec.waiting_posture,
-            lambda q: self.station.GetInputPort("receiver.position").FixValue(self._station_context, q), regrasp)
+            lambda q: self.station.GetInputPort("receiver.position").FixValue(self._station_context, q), regrasp,
+            way_in)
         self._place_receiver()
 
     @property
@@ -186,7 +188,7 @@ class DynamicHandover:
         return np.zeros(3) if self._moving is None else self._moving.velocity(self._context.get_time())
 
     def _place_receiver(self) -> None:
-        self.X_WT = self._moving.place(self._context.get_time())
+        self.X_WT = self._moving.place(self._context.get_time(), self.X_WO)
         self.diagram.GetInputPort("target.X_WT").FixValue(self._context, self.X_WT)
         self._fix_target_velocity(self.V_WT)
         if self._moving.closed_posture is not None:  # the grasp changed

@@ -155,7 +155,7 @@ class HandoverEnv(gym.Env):
                 topology = self.path.grasps[1][1]
                 receiver = get_receiver(self._scenario.receiver)
                 self.regrasp = (topology, *receiver.sample_posture(topology, self.np_random))
-            self.backend.follow(self.path, self.regrasp)
+            self.backend.follow(self.path, self.regrasp, self.config.regrasp_way_in)
         self._contacts_so_far = 0
         self._reached = False
         observation, info, _ = self._evaluate(solver_failure=False)

@@ -123,15 +123,23 @@ class KinematicHandover:
             self.move_arm_toward(self.X_WT @ spec.X_TO_start, START_IK_ITERATIONS)
         self._X_WD = self.X_WO
 
-    def follow(self, path: ReceiverPath, regrasp: tuple | None = None) -> None:
+    def follow(self, path: ReceiverPath, regrasp: tuple | None = None, way_in: float = 0.0) -> None:
         """From now (after ``reset``, at time 0) the receiver moves on ``path``; ``regrasp``
         (topology, waiting posture, closed posture) is the grasp it changes to at the path's
-        second ``grasps`` time (``rl.envs.moving_receiver``)."""
+        second ``grasps`` time, ``way_in`` how far back (m) the held object goes before its new
+        target (``rl.envs.moving_receiver``)."""
         if path.is_static:
             return
         self._moving = MovingReceiver(self.station, self._context, self._plant_context, path, self.X_WT,
-                                      self._target_source, self._waiting_posture, self._set_receiver_posture, regrasp)
+                                      self._target_source, self._waiting_posture, self._set_receiver_posture, regrasp,
+                                      way_in)
         self._move_receiver()
+
+    @property
+    def regrasp_target(self) -> RigidTransform | None:
+        """The new grasp's own target once a moving receiver changed grasp (``X_WT`` is the
+        backed-off one on the way in until the object reaches it); None before."""
+        return None if self._moving is None else self._moving.X_WT_seat
 
     @property
     def V_WT(self) -> np.ndarray:
@@ -143,7 +151,7 @@ class KinematicHandover:
 
     def _move_receiver(self) -> None:
         if self._moving is not None:
-            self.X_WT = self._moving.place(self.time)
+            self.X_WT = self._moving.place(self.time, self.X_WO)
             if self._moving.closed_posture is not None:  # the grasp changed
                 self.closed_posture = self._moving.closed_posture
 
