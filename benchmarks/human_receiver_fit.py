@@ -15,9 +15,13 @@ object at its target, then ``--squeeze`` (0.3 rad) further (to the grasp's close
 thumb must touch. The survivors, the nearest the grasp first (the least openness + turn / 100 deg + offset /
 20 mm), run the scripted handover (scenario ``hydroelastic``) on the template and ``--variants`` validation
 persons (habits of ``FIT_SEED``); the first whose template and all persons but at most one hold untouched is
-the topology's fit. Prints, per topology, the candidates tried and the chosen shape, fit and closed posture
-(what ``hand/receivers/human_right.py`` holds: WAITING_SHAPES, TARGET_FITS, FITTED_CLOSED_POSTURES); the last
-line is a summary.
+the topology's fit. ``--offsets palm`` seats the object against the palm instead of offsetting eq. 1's pose on a
+grid: per shape (a wider thumb grid, ``PALM_THUMB_TURNS_DEG``: the thumb turned out of the palm's front), the
+object's centre at the first of ``palm_seats`` (a grid in base_link: x across the palm, y out of it, z toward the
+fingers; the nearest the palm first) that keeps ``SEAT_ROOM_M`` from the hand there and has a way in; its target fit
+is that point's offset from eq. 1's pose. Prints, per topology, the candidates tried and the chosen shape, fit and
+closed posture (what ``hand/receivers/human_right.py`` holds: WAITING_SHAPES, TARGET_FITS, FITTED_CLOSED_POSTURES);
+the last line is a summary.
 """
 
 from __future__ import annotations
@@ -33,11 +37,13 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
+from pydrake.geometry import Cylinder, Sphere  # noqa: E402
 from pydrake.math import RigidTransform  # noqa: E402
 
 from receiver_postures import PostureRoom, read_share  # noqa: E402
 
 from handover_drake.grasp.classifier import GraspClassifier  # noqa: E402
+from handover_drake.grasp.pose_estimation import estimate_object_pose  # noqa: E402
 from handover_drake.grasp.target_refinement import approach_direction, refined_object_pose  # noqa: E402
 from handover_drake.hand.receivers import GraspHabit, TargetFit, get_receiver  # noqa: E402
 from handover_drake.hand.receivers.human_right import GRASP_CLOSED_POSTURES, waiting_posture  # noqa: E402
@@ -58,6 +64,14 @@ OFFSET_GRIDS: dict[str, tuple[tuple[float, ...], tuple[float, ...], tuple[float,
     # out along the palm normal too and further across, for the wraps whose object sits off eq. 1's point
     "wide": ((0.0, -0.02, 0.01, 0.02, 0.03), (0.0, -0.01, 0.01, -0.02, 0.02, -0.03, 0.03, -0.04), (0.0,)),
 }
+# --offsets palm: the thumb's azimuth and elevation turns (deg), and the object's centre against the palm, in base_link
+# (m; x across the palm, y out of it: the palm's half thickness, the object's radius and a few mm; z toward the
+# fingers).
+PALM_THUMB_TURNS_DEG = ((20.0, 10.0, 0.0, -10.0, -20.0), (-40.0, -30.0, -20.0, -10.0, 0.0))
+PALM_SEAT_OUT_M = (0.002, 0.007, 0.012, 0.017, 0.022)  # out of the palm beyond touching it
+PALM_SEAT_ALONG_M = (0.06, 0.075, 0.09, 0.105)
+PALM_SEAT_ACROSS_M = (-0.02, 0.0, 0.02)
+SEAT_ROOM_M = 0.002  # the least distance from the seated object to the hand
 APPROACH_STEP_M = 0.002
 SQUEEZE_RAD = 0.3  # the default squeeze past first contact, as the SVH's templates were made
 CLOSING_REACH = 2.0
@@ -120,9 +134,50 @@ def candidates(code: str, offsets: str = "narrow"):
                   + np.linalg.norm(p[1].offset_T) / 0.02)
 
 
-def way_in_room(room: PostureRoom, q: np.ndarray) -> float:
-    """The least distance (m) from the object to the hand along its way in to the refined target of ``q``."""
-    target = room.target(q)
+def palm_candidates(code: str):
+    """(shape, None) pairs of ``code`` for ``--offsets palm`` (the fit is found per shape: ``palm_seat``), nearest
+    the grasp first."""
+    shapes = [(o, (az, el)) for o, az, el in itertools.product(OPENNESS, *PALM_THUMB_TURNS_DEG)]
+    return [(shape, None) for shape in sorted(shapes, key=lambda p: p[0] + (abs(p[1][0]) + abs(p[1][1])) / 100)]
+
+
+def palm_seats(room: PostureRoom) -> list[np.ndarray]:
+    """The object's centres of ``--offsets palm`` (base_link, m) for ``room``'s object and hand, the nearest the
+    palm first."""
+    out = room.receiver.palm.depth + object_radius(room)
+    return [np.array([x, out + y, z]) for y, z, x in
+            itertools.product(PALM_SEAT_OUT_M, PALM_SEAT_ALONG_M, PALM_SEAT_ACROSS_M)]
+
+
+def object_radius(room: PostureRoom) -> float:
+    """The radius (m) of ``room``'s object, a cylinder or a sphere (ValueError for another shape)."""
+    (geometry,) = room.plant.GetCollisionGeometriesForBody(room.body)
+    shape = room.scene_graph.model_inspector().GetShape(geometry)
+    if not isinstance(shape, (Cylinder, Sphere)):
+        raise ValueError(f"--offsets palm seats cylinders and spheres; {room.code}'s object is a "
+                         f"{type(shape).__name__}")
+    return shape.radius()
+
+
+def palm_seat(room: PostureRoom, q: np.ndarray) -> TargetFit | None:
+    """The target fit that seats ``room``'s object against the palm of the hand in posture ``q``: the offset (in T) from
+    eq. 1's pose to the first of ``palm_seats`` that keeps ``SEAT_ROOM_M`` from the hand and has a way in (None: none
+    does)."""
+    room.receiver.set_posture(room.plant, room.plant_context, room.hand, q)
+    X_WE = estimate_object_pose(room.receiver.keypoints(room.plant, room.plant_context, room.hand),
+                                get_topology(room.code))
+    for p_W in palm_seats(room):
+        X_WO = RigidTransform(X_WE.rotation(), p_W)
+        if room.distances(q, X_WO)["hand"] >= SEAT_ROOM_M and way_in_room(room, q, X_WO) > 0.0:
+            offset_T = X_WE.rotation().inverse() @ (p_W - X_WE.translation())
+            return TargetFit(offset_T=tuple(float(v) for v in np.round(offset_T, 4)))
+    return None
+
+
+def way_in_room(room: PostureRoom, q: np.ndarray, X_WO=None) -> float:
+    """The least distance (m) from the object to the hand in posture ``q`` along its way in to ``X_WO`` (None: the
+    refined target of ``q``)."""
+    target = room.target(q) if X_WO is None else X_WO
     u = approach_direction(get_topology(room.code).object_name)
     least = np.inf
     for s in np.arange(0.0, PRE_APPROACH_DISTANCE + 1e-9, APPROACH_STEP_M):
@@ -165,13 +220,18 @@ def fit_topology(code: str, classify, share: float, variants: int, tries: int, s
     room = PostureRoom(human.name, code)
     kinematics = human.kinematics()
     tried, read_cache = 0, {}
-    for shape, fit in candidates(code, offsets)[:screened]:
+    for shape, fit in (palm_candidates(code) if offsets == "palm" else candidates(code, offsets))[:screened]:
         q = waiting_posture(code, *shape)
         if shape not in read_cache:
             read_cache[shape] = classify(kinematics.keypoints(q)[None])[0][0] == code and \
                 read_share(human, q, code, classify) >= share
         if not read_cache[shape]:
             continue
+        if fit is None:
+            room.receiver = human
+            fit = palm_seat(room, q)
+            if fit is None:
+                continue
         room.receiver = dataclasses.replace(human, target_fits={**human.target_fits, code: fit})
         clearance = way_in_room(room, q)
         if clearance <= way_in_margin:
@@ -202,8 +262,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="the least share of a shape's persons' variants read as the topology (default 0.9)")
     parser.add_argument("--way-in-margin", type=float, default=0.0, metavar="MM",
                         help="the least room (mm) the object keeps from the hand on its way in (default 0)")
-    parser.add_argument("--offsets", choices=tuple(OFFSET_GRIDS), default="narrow",
-                        help="the grid of target offsets (OFFSET_GRIDS; default narrow)")
+    parser.add_argument("--offsets", choices=(*OFFSET_GRIDS, "palm"), default="narrow",
+                        help="the grid of target offsets (OFFSET_GRIDS; palm: the object seated against the palm, "
+                             "module docstring; default narrow)")
     parser.add_argument("--squeeze", type=float, default=SQUEEZE_RAD, metavar="RAD",
                         help=f"how far each finger closes past first contact, rad (default {SQUEEZE_RAD})")
     parser.add_argument("--least-fingers", type=int, default=0, metavar="N",

@@ -11,12 +11,14 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
 from handover_drake.grasp.classifier import GraspClassifier
+from handover_drake.grasp.pose_estimation import estimate_object_pose
+from handover_drake.grasp.target_refinement import keypoint_clearance, palm_gap, refined_object_pose
 from handover_drake.hand import human_hand
 from handover_drake.hand.keypoints import KEYPOINT_INDEX
 from handover_drake.hand.receivers import GraspHabit, get_receiver
 from handover_drake.hand.receivers.human_right import joint_angles
 from handover_drake.hand.receivers.human_hand_sdf import R_BH
-from handover_drake.hand.topologies import TOPOLOGIES
+from handover_drake.hand.topologies import TOPOLOGIES, get_topology
 from handover_drake.station.builder import MakeHandoverStation, receiver_waiting_positions
 from handover_drake.station.object_holds import AR10_PRESENT_POSTURE
 from handover_drake.station.scenario import LoadScenario
@@ -77,6 +79,18 @@ def test_closing_flexes_every_finger_and_a_habit_leaves_the_abductions():
     offsets = HUMAN.habit_offsets(GraspHabit(flexion_bias=0.1))
     assert offsets[HUMAN.actuated_joints.index("middle_abduction")] == 0.0
     assert offsets[HUMAN.actuated_joints.index("middle_pip")] == 0.1
+
+
+@pytest.mark.parametrize("topology", ["wh", "wp"])
+def test_the_wraps_targets_sit_against_the_palm_clear_of_the_hand(topology):
+    # the fits seat the object against the palm (the nearest seat with a way in), > 10 mm nearer than eq. 1's point
+    keypoints = HUMAN.kinematics().keypoints(HUMAN.waiting_postures[topology])
+    object_name = get_topology(topology).object_name
+    X_WO = refined_object_pose(keypoints, topology, receiver=HUMAN)
+    seated = palm_gap(X_WO, keypoints, object_name, HUMAN.palm)
+    assert seated < palm_gap(estimate_object_pose(keypoints, get_topology(topology)), keypoints, object_name,
+                             HUMAN.palm) - 0.01
+    assert keypoint_clearance(X_WO, keypoints, object_name, HUMAN.palm) >= 0.0
 
 
 @pytest.mark.parametrize("topology", ["wc", "wt"])

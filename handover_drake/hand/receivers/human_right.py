@@ -23,7 +23,7 @@ means) at its mid-range object size, converted:
 - CLOSED_POSTURES[code]: where ``benchmarks/human_receiver_fit.py`` fitted the topology
   (FITTED_CLOSED_POSTURES), each finger closed from the waiting posture toward the grasp's closed
   posture until it first touches the object at its target, then a squeeze further (0.3 rad, as the SVH's
-  templates were made; rp 0.1, wt 0.5: WAITING_SHAPES' comment); elsewhere the grasp's closed posture, so
+  templates were made; rp 0.1, wt 0.5, wp 0.5: WAITING_SHAPES' comment); elsewhere the grasp's closed posture, so
   that the PD servos squeeze the object.
 
 TARGET_FITS: how the target refinement moves each topology's eq. 1 pose in this hand
@@ -74,14 +74,15 @@ APERTURE_PER_OPENNESS_M = 0.075
 # (seed base 0, 10 per topology): rp `--squeeze 0.1` (on the shape 0.3 rad had: 0.1, 0.2, 0.3 held 9, 7, 6 of 10, 0.3
 # closing the thin pen's pinch past the pen; the fit with 0.1 then took a nearer shape: 9 of 10), wt `--squeeze 0.5`
 # (0.1, 0.2, 0.3, 0.5: 0, 3, 7, 10 of 10); the others 0.3.
-# wh, wp: no shape of that grid, nor of the wider one (wh `--offsets wide`, wp `--offsets wide --least-fingers 2`:
-# 8 tried each), has a way in for an object that holds (wh: the large cylinder's way in ends in front of the
-# fingertips, which push it out as they close; wp: every bar with a way in dropped, in the first grid held 55-72 mm
-# out of the palm): they keep the pre-shape.
+# wh, wp: `--topologies wh --offsets palm`, `--topologies wp --offsets palm --squeeze 0.5` (the object's centre
+# seated against the palm, the thumb turned out of the palm's front; eq. 1's point for a 0.19 m hand lies 55-95 mm
+# in front of the palm, where no shape of the offset grids held: the fingers' closing pushed the large cylinder out,
+# the bar sat below their curl and fell). Their squeezes chosen as rp's and wt's: wp 0.3 / 0.5 held 7 / 9 of 10, wh
+# 0.3 / 0.5 / 0.7 held 8 of 10 each (the same two persons dropped; 0.3 kept).
 WAITING_SHAPES: dict[str, tuple[float, tuple[float, float]]] = {
     "wc": (0.6, (-30.0, 20.0)),
-    "wh": (0.2, (0.0, 0.0)),
-    "wp": (0.2, (0.0, 0.0)),
+    "wh": (0.2, (0.0, -30.0)),
+    "wp": (0.3, (0.0, -10.0)),
     "rc": (0.3, (-20.0, 20.0)),
     "rp": (0.2, (0.0, 20.0)),
     "wt": (0.2, (-30.0, 0.0)),
@@ -161,6 +162,10 @@ WAITING_POSTURES: dict[str, np.ndarray] = {code: waiting_posture(code, *WAITING_
 FITTED_CLOSED_POSTURES: dict[str, np.ndarray] = {
     "wc": np.array([1.0108, 0.926, -1.1491, 0.536, 0.804, 0.1047, 0.6712, 0.8524, 0.6108, 0.0157, 0.8178, 1.0304,
                     0.7469, -0.1047, 1.0472, 1.309, 0.9599, -0.1676, 1.0472, 1.309, 0.9599]),
+    "wh": np.array([1.5359, 0.3555, -0.1448, 0.4827, 0.7241, 0.0698, 1.0754, 1.2599, 0.8908, 0.0105, 1.1356, 1.3254,
+                    0.9458, -0.0698, 1.1155, 1.3036, 0.9274, -0.1117, 0.9951, 1.1727, 0.8175]),
+    "wp": np.array([1.6581, 0.3784, 0.0126, 0.63, 0.9451, 0.0349, 1.2851, 1.8884, 1.199, 0.0052, 1.3427, 1.9199,
+                    1.2539, -0.0349, 1.3139, 1.9199, 1.2264, -0.0559, 1.1987, 1.7745, 1.1165]),
     "rc": np.array([1.3624, 0.6272, -0.5697, 0.2489, 0.3733, 0.0873, 0.8611, 0.8092, 0.4628, 0.0131, 1.0169, 0.9594,
                     0.5764, -0.0873, 0.8727, 0.8203, 0.4712, -0.1396, 0.8727, 0.8203, 0.4712]),
     "rp": np.array([1.309, 0.8996, -1.1793, 0.333, 0.4995, 0.0698, 0.9796, 0.8107, 0.4729, 0.0105, 1.0006, 0.8299,
@@ -169,10 +174,12 @@ FITTED_CLOSED_POSTURES: dict[str, np.ndarray] = {
                     0.9599, -0.0349, 1.309, 1.8326, 1.0472, -0.0559, 1.3963, 1.8326, 1.0472]),
 }
 CLOSED_POSTURES: dict[str, np.ndarray] = {**GRASP_CLOSED_POSTURES, **FITTED_CLOSED_POSTURES}
-# The target fits of the fitted topologies (the same benchmark: eq. 1's pose, cleared, for wc and rp; rc's disk
-# moved 10 mm along its axis and wt's card (0, 8, -10) mm in T first, which gives each a way in past the thumb);
-# the others have the default fit (none of the SVH's offsets and seats, fitted on that hand).
+# The target fits (the same benchmark: eq. 1's pose, cleared, for wc and rp; rc's disk moved 10 mm along its axis
+# and wt's card (0, 8, -10) mm in T first, which gives each a way in past the thumb; wh's cylinder and wp's bar moved
+# to their seats against the palm, 2 mm out of it; none of the SVH's offsets and seats, fitted on that hand).
 TARGET_FITS: dict[str, TargetFit] = {"wc": TargetFit(), "rc": TargetFit(offset_T=(0.0, 0.0, -0.01)), "rp": TargetFit(),
+                                     "wh": TargetFit(offset_T=(0.0064, -0.0731, 0.0214)),
+                                     "wp": TargetFit(offset_T=(-0.0046, -0.0578, 0.01)),
                                      "wt": TargetFit(offset_T=(0.0, 0.008, -0.01))}
 
 # The palm as the target refinement models it: the SDF's palm box, its faces half its thickness in
