@@ -34,7 +34,8 @@ observation noise), scored as the photos (posed as read, without the hold check)
 ``--synthetic-seed``: ``TUNING_SEED`` reproduces the runs the hold check's criterion was
 chosen on) posed as the photos are and all handed over as they are. ``--no-photos``: only
 these checks, no ``../shared`` needed. The hold check runs while posing, so for every
-recognised photo whatever ``--handovers`` says (``--no-hold-check`` for a quick run).
+recognised photo whatever ``--handovers`` says (``--no-hold-check`` for a quick run); ``--topologies`` keeps
+only the photos recognised as those (among the first ``--handovers`` recognised ones), the rest left out.
 ``--choose-prior`` N: the sweep that chose
 the receiver's ``RetargetTuning.template_prior_weight`` (synthetic hands of ``TUNING_SEED``, N per
 topology; a fixed pull for every hand: residual and same-topology share per weight).
@@ -334,8 +335,34 @@ def print_handovers(title: str, ho: dict) -> None:
         ["wall time (s)", f"{ho['wall_time_s']:.0f}"]])
 
 
+def photos_of_topologies(records, hands, classifier: GraspClassifier, topologies, limit: int | None) -> list:
+    """The records of ``records`` whose hand is found and recognised (not uncertain) as one of ``topologies``,
+    among the first ``limit`` recognised ones (None: all)."""
+    chosen, recognised = [], 0
+    for record in records:
+        hand = hands[record.image]
+        if limit is not None and recognised >= limit:
+            break
+        if not hand.found:
+            continue
+        try:
+            keypoints = validate_keypoints(hand.right_hand())
+        except ValueError:
+            continue
+        codes, _, uncertain = classifier.classify(keypoints[None])
+        if uncertain[0]:
+            continue
+        recognised += 1
+        if str(codes[0]) in topologies:
+            chosen.append(record)
+    return chosen
+
+
 def photo_report(args, records, hands, classifier: GraspClassifier, hold_check: bool) -> dict:
     """The photos' rows, their totals and (``--handovers``) their handovers, printed."""
+    if args.topologies:
+        records = photos_of_topologies(records, hands, classifier, args.topologies,
+                                       None if args.handovers < 0 else args.handovers)
     rows = photo_rows(records, hands, classifier, args.max_deviation, hold_check, args.receiver)
     metrics = {"photos": len(rows), **pose_metrics(rows), "handovers": None}
     print_table("photos (found hands; residuals in mm against the per-finger scaled hand; '?' = uncertain)",
@@ -382,6 +409,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="also the sweep that chose the fixed prior weight, N synthetic hands per topology")
     parser.add_argument("--receiver", type=receiver_name, default=DEFAULT_BENCHMARK_RECEIVER,
                         help=f"the receiver hand posed (default {DEFAULT_BENCHMARK_RECEIVER}; human: the human hand)")
+    parser.add_argument("--topologies", nargs="+", choices=TOPOLOGIES, metavar="CODE",
+                        help="only the photos recognised as these topologies (among the first --handovers recognised "
+                             "ones): posed and handed over as in the full run, the others left out (default all)")
     parser.add_argument("--tiny", action="store_true",
                         help="a smoke run of seconds (--no-photos, 1 synthetic hand per topology, no handover; into <out>/tiny): "
                              "checks that it runs, its figures mean nothing")
@@ -450,7 +480,8 @@ def main(argv: list[str] | None = None) -> int:
         sy = results["synthetic"]["recognised"]
         summary.insert(0, f"synthetic hands: fingertip residual median {_mm(sy['free']['median_m'])} mm free, "
                           f"{_mm(sy['posed']['median_m'])} mm posed")
-    print(f"photo_retarget ({args.receiver}): {'; '.join(summary) or 'no photos'}; "
+    only = f"only the photos recognised as {' '.join(args.topologies)}; " if args.topologies else ""
+    print(f"photo_retarget ({args.receiver}): {only}{'; '.join(summary) or 'no photos'}; "
           f"{'' if hold_check else 'no hold check; '}"
           f"{results['wall_time_s']:.0f} s")
     return 0

@@ -139,6 +139,10 @@ def _spec_posture(spec: GraspSpec, flexion_factor: float, flexion_extra_deg: flo
                                            np.array([aperture]))[0]
     finger, thumb = human_hand.clip_to_joint_limits(finger, thumb)
     q = joint_angles(finger, thumb, tuple(target[0]))
+    return _within_limits(q)
+
+
+def _within_limits(q: np.ndarray) -> np.ndarray:
     return np.clip(q, [JOINT_LIMITS[j][0] for j in ACTUATED_JOINTS], [JOINT_LIMITS[j][1] for j in ACTUATED_JOINTS])
 
 
@@ -173,7 +177,9 @@ FITTED_CLOSED_POSTURES: dict[str, np.ndarray] = {
     "wt": np.array([1.5647, 0.1745, 0.4508, 0.5816, 0.8724, 0.0349, 1.0472, 1.5708, 0.8727, 0.0052, 1.2217, 1.7453,
                     0.9599, -0.0349, 1.309, 1.8326, 1.0472, -0.0559, 1.3963, 1.8326, 1.0472]),
 }
-CLOSED_POSTURES: dict[str, np.ndarray] = {**GRASP_CLOSED_POSTURES, **FITTED_CLOSED_POSTURES}
+# (the fitted postures are printed to 4 decimals: one at a limit may round past it by 1e-5 rad)
+CLOSED_POSTURES: dict[str, np.ndarray] = {**GRASP_CLOSED_POSTURES,
+                                          **{code: _within_limits(q) for code, q in FITTED_CLOSED_POSTURES.items()}}
 # The target fits (the same benchmark: eq. 1's pose, cleared, for wc and rp; rc's disk moved 10 mm along its axis
 # and wt's card (0, 8, -10) mm in T first, which gives each a way in past the thumb; wh's cylinder and wp's bar moved
 # to their seats against the palm, 2 mm out of it; none of the SVH's offsets and seats, fitted on that hand).
