@@ -43,6 +43,7 @@ from pydrake.math import RigidTransform  # noqa: E402
 from receiver_postures import PostureRoom, read_share  # noqa: E402
 
 from handover_drake.grasp.classifier import GraspClassifier  # noqa: E402
+from handover_drake.grasp.object_symmetry import object_shape  # noqa: E402
 from handover_drake.grasp.pose_estimation import estimate_object_pose  # noqa: E402
 from handover_drake.grasp.target_refinement import approach_direction, refined_object_pose  # noqa: E402
 from handover_drake.hand.receivers import GraspHabit, TargetFit, get_receiver  # noqa: E402
@@ -151,8 +152,7 @@ def palm_seats(room: PostureRoom) -> list[np.ndarray]:
 
 def object_radius(room: PostureRoom) -> float:
     """The radius (m) of ``room``'s object, a cylinder or a sphere (ValueError for another shape)."""
-    (geometry,) = room.plant.GetCollisionGeometriesForBody(room.body)
-    shape = room.scene_graph.model_inspector().GetShape(geometry)
+    shape = object_shape(get_topology(room.code).object_name)
     if not isinstance(shape, (Cylinder, Sphere)):
         raise ValueError(f"--offsets palm seats cylinders and spheres; {room.code}'s object is a "
                          f"{type(shape).__name__}")
