@@ -1,6 +1,6 @@
 """A receiver moving on a ``hand.receiver_motion.ReceiverPath`` in one station's context.
 
-``MovingReceiver.place(time)`` sets the station's ``receiver_mount`` frame (a context
+``MovingReceiver.place(time, X_WO)`` sets the station's ``receiver_mount`` frame (a context
 parameter, ``station.builder.HandoverPlant``) to the path's pose at ``time``, so that the
 geometry and the contact queries see the hand where it is, and returns the
 target carried with the hand rigidly (the waiting hand's target moved by the hand's
