@@ -43,7 +43,7 @@ from handover_drake.rl.env_config import HandoverEnvConfig
 from handover_drake.rl.envs import array_rotations as rot
 from handover_drake.rl.envs.chain_kinematics import ChainKinematics
 from handover_drake.rl.envs.collision_bounds import bounding_radius, distance_lower_bounds, rounded_box
-from handover_drake.rl.envs.handover_env import HandoverEnv
+from handover_drake.rl.envs.handover_env import START_ATTEMPTS, HandoverEnv
 from handover_drake.rl.envs.kinematic import IK_DAMPING, IK_ITERATIONS, IK_TOLERANCE
 from handover_drake.rl.envs.registration import BATCHED_ENV_ID, MAX_EPISODE_STEPS
 from handover_drake.station.contacts import collision_geometries
@@ -77,6 +77,16 @@ class _Geometries:
 
         self.receiver = ordered([handles.receiver])
         self.receiver_half, self.receiver_rounding, self.receiver_radii = shapes(self.receiver)
+        # each receiver geometry's body (an index into receiver_bodies) and its pose on it
+        self._plant = plant
+        receiver_bodies = [plant.GetBodyFromFrameId(inspector.GetFrameId(g)) for g in self.receiver]
+        self.receiver_bodies = list({body.index(): body for body in receiver_bodies}.values())
+        slot_of = {body.index(): k for k, body in enumerate(self.receiver_bodies)}
+        self._receiver_body_of = np.array([slot_of[body.index()] for body in receiver_bodies])
+        X_BG = [plant.EvalBodyPoseInWorld(plant_context, body).inverse() @ query.GetPoseInWorld(g)
+                for body, g in zip(receiver_bodies, self.receiver)]
+        self._receiver_R_BG = np.array([X.rotation().matrix() for X in X_BG])
+        self._receiver_p_BG = np.array([X.translation() for X in X_BG])
         sawyer = ordered([handles.sawyer])
         self.sawyer_bodies, rotations, offsets = [], [], []
         for geometry in sawyer:
@@ -96,10 +106,14 @@ class _Geometries:
         self.held_reach = float((np.linalg.norm(self.held_offsets, axis=1) + self.held_radii).max())
 
     def receiver_poses(self, backend) -> tuple[np.ndarray, np.ndarray]:
-        """(rotations (H, 3, 3), centres (H, 3)) of the receiver's geometries in world now."""
-        query = backend.station.GetOutputPort("query_object").Eval(backend.station_context)
-        poses = [query.GetPoseInWorld(g) for g in self.receiver]
-        return np.array([X.rotation().matrix() for X in poses]), np.array([X.translation() for X in poses])
+        """(rotations (H, 3, 3), centres (H, 3)) of the receiver's geometries in world now:
+        their bodies' poses in the station's plant (no SceneGraph update) times their fixed
+        poses on them."""
+        plant_context = self._plant.GetMyContextFromRoot(backend.station_context)
+        X_WB = np.array([self._plant.EvalBodyPoseInWorld(plant_context, body).GetAsMatrix34()
+                         for body in self.receiver_bodies])[self._receiver_body_of]
+        R_WB, p_WB = X_WB[:, :, :3], X_WB[:, :, 3]
+        return R_WB @ self._receiver_R_BG, p_WB + _apply(R_WB, self._receiver_p_BG)
 
 
 class BatchedHandoverEnv(VecEnv):
@@ -179,33 +193,26 @@ class BatchedHandoverEnv(VecEnv):
 
     def _start(self, slots: np.ndarray, seeds) -> np.ndarray:
         """Starts the next episodes of ``slots`` (each seeded with its ``seeds`` entry unless
-        None) and sets their ``reset_infos``; returns their first observations."""
-        env = self._env
-        counts = np.zeros(len(slots), dtype=int)
-        for k, (slot, seed) in enumerate(zip(slots, seeds)):
+        None) and sets their ``reset_infos``; returns their first observations.
+        ``HandoverEnv.start_episode`` for all of them at once: each slot draws its start
+        (``_draw_start``), the starts' contact counts are taken together (``_contact_counts``:
+        Drake's query only where a pair may come within reach), and the slots whose start
+        ``HandoverEnv.start_kept`` rejects draw again, up to ``START_ATTEMPTS`` times each."""
+        for slot, seed in zip(slots, seeds):
             if seed is not None or self._rngs[slot] is None:
                 self._rngs[slot] = seeding.np_random(seed)[0]
-            counts[k] = env.start_episode(self._rngs[slot])
-            backend, topology = env.backend, env.episode.topology
-            if topology not in self._geometries:
-                self._topology_setup(topology, backend)
-            geometries = self._geometries[topology]
-            self._slot_backend[slot], self._topology[slot] = backend, topology
-            self._receiver_positions[slot] = backend.receiver_positions
-            self.q[slot] = backend.arm_positions
-            X_WO, X_WT = backend.X_WO, backend.X_WT
-            self.R_WO[slot], self.p_WO[slot] = X_WO.rotation().matrix(), X_WO.translation()
-            self.R_WT[slot], self.p_WT[slot] = X_WT.rotation().matrix(), X_WT.translation()
-            self._R_BF[slot], self._p_BF[slot] = self._held[topology]
-            _set_row(self._held_geometries, slot, rotations=geometries.held_rotations,
-                     offsets=geometries.held_offsets, half=geometries.held_half, rounding=geometries.held_rounding,
-                     radii=geometries.held_radii)
-            rotations, centres = geometries.receiver_poses(backend)
-            _set_row(self._receiver, slot, rotations=rotations, centres=centres, half=geometries.receiver_half,
-                     rounding=geometries.receiver_rounding, radii=geometries.receiver_radii)
-            self._receiver_enclosing[0][slot], self._receiver_enclosing[1][slot] = _enclosing_sphere(
-                centres, geometries.receiver_radii)
-            self._held_reach[slot] = geometries.held_reach
+        counts = np.zeros(len(slots), dtype=int)
+        drawing = np.arange(len(slots))  # the places in slots that draw (again)
+        for _ in range(START_ATTEMPTS):
+            drawn = slots[drawing]
+            room = [self._draw_start(slot) for slot in drawn.tolist()]
+            R, p, _ = self._chain.body_poses(self.q[drawn])
+            counts[drawing] = self._contact_counts(R, p, drawn)
+            kept = np.array([self._env.start_kept(count, has_room)
+                             for count, has_room in zip(counts[drawing].tolist(), room)])
+            drawing = drawing[~kept]
+            if not len(drawing):
+                break
         self.R_WD[slots], self.p_WD[slots] = self.R_WO[slots], self.p_WO[slots]
         self._J[slots] = self._chain.frame_pose_and_jacobian(self._chain.body_poses(self.q[slots]), self._held_body,
                                                              self._R_BF[slots], self._p_BF[slots])[2]
@@ -216,6 +223,33 @@ class BatchedHandoverEnv(VecEnv):
         for slot, info in zip(slots, infos):
             self.reset_infos[slot] = info
         return observations
+
+    def _draw_start(self, slot: int) -> bool:
+        """``HandoverEnv.draw_start`` from ``slot``'s generator, recorded as the slot's
+        episode; returns whether the receiver has room."""
+        env = self._env
+        room = env.draw_start(self._rngs[slot])
+        backend, topology = env.backend, env.episode.topology
+        if topology not in self._geometries:
+            self._topology_setup(topology, backend)
+        geometries = self._geometries[topology]
+        self._slot_backend[slot], self._topology[slot] = backend, topology
+        self._receiver_positions[slot] = backend.receiver_positions
+        self.q[slot] = backend.arm_positions
+        X_WO, X_WT = backend.X_WO, backend.X_WT
+        self.R_WO[slot], self.p_WO[slot] = X_WO.rotation().matrix(), X_WO.translation()
+        self.R_WT[slot], self.p_WT[slot] = X_WT.rotation().matrix(), X_WT.translation()
+        self._R_BF[slot], self._p_BF[slot] = self._held[topology]
+        _set_row(self._held_geometries, slot, rotations=geometries.held_rotations,
+                 offsets=geometries.held_offsets, half=geometries.held_half, rounding=geometries.held_rounding,
+                 radii=geometries.held_radii)
+        rotations, centres = geometries.receiver_poses(backend)
+        _set_row(self._receiver, slot, rotations=rotations, centres=centres, half=geometries.receiver_half,
+                 rounding=geometries.receiver_rounding, radii=geometries.receiver_radii)
+        self._receiver_enclosing[0][slot], self._receiver_enclosing[1][slot] = _enclosing_sphere(
+            centres, geometries.receiver_radii)
+        self._held_reach[slot] = geometries.held_reach
+        return room
 
     # -- VecEnv --------------------------------------------------------------------------------
     def reset(self):
@@ -237,7 +271,7 @@ class BatchedHandoverEnv(VecEnv):
         self._integrate_twist(a)
         solver_failure = self._move_arm()
         everyone = np.arange(self.num_envs)
-        counts = self._contact_counts(~solver_failure)
+        counts = self._contact_counts(*self._poses[:2], query=~solver_failure)
         self._elapsed += 1
         observations, rewards, infos, statuses = self._evaluate(everyone, counts, solver_failure)
         terminated = np.zeros(self.num_envs, dtype=bool)
@@ -338,52 +372,57 @@ class BatchedHandoverEnv(VecEnv):
         self._J = self._chain.frame_pose_and_jacobian(poses, self._held_body, self._R_BF, self._p_BF)[2]
         return failed
 
-    def _contact_counts(self, query: np.ndarray) -> np.ndarray:
-        """``KinematicHandover.contact_count`` of each slot in ``query`` where a pair of its
-        geometries may come within reach (module docstring); 0 elsewhere."""
-        R, p, _ = self._poses
-        receiver, held, sawyer = self._receiver, self._held_geometries, self._sawyer
-        enclosing = self._receiver_enclosing
-        gap = self.p_WO - enclosing[0]
+    def _contact_counts(self, R: np.ndarray, p: np.ndarray, slots: np.ndarray | None = None,
+                        query: np.ndarray | None = None) -> np.ndarray:
+        """``KinematicHandover.contact_count`` of each of ``slots`` (indices; None: all) in its
+        state now, R, p its Sawyer's body poses (``ChainKinematics.body_poses``), where a pair
+        of its geometries may come within reach (module docstring) and ``query`` (a mask of
+        slots: None, every one) allows; 0 elsewhere."""
+        def rows(array):
+            return array if slots is None else array[slots]
+
+        receiver = {name: rows(array) for name, array in self._receiver.items()}
+        held = {name: rows(array) for name, array in self._held_geometries.items()}
+        sawyer, enclosing = self._sawyer, tuple(rows(array) for array in self._receiver_enclosing)
+        R_WO, p_WO = rows(self.R_WO), rows(self.p_WO)
+        gap = p_WO - enclosing[0]
         held_near = np.flatnonzero(np.einsum("ij,ij->i", gap, gap)
-                                   < (self._held_reach + enclosing[1] + self._reach + _REACH_SLACK) ** 2)
+                                   < (rows(self._held_reach) + enclosing[1] + self._reach + _REACH_SLACK) ** 2)
         held_centres = np.zeros(held["offsets"].shape)  # of the slots held_near only
-        held_centres[held_near] = self.p_WO[held_near, None] + np.einsum("nij,ngj->ngi", self.R_WO[held_near],
-                                                                         held["offsets"][held_near])
+        held_centres[held_near] = p_WO[held_near, None] + np.einsum("nij,ngj->ngi", R_WO[held_near],
+                                                                    held["offsets"][held_near])
         bodies = self._sawyer_bodies
         sawyer_centres = p[:, bodies] + np.einsum("ngij,gj->ngi", R[:, bodies], sawyer.sawyer_offsets)
-        near = np.zeros(self.num_envs, dtype=bool)
-        for centres, radii, reach, poses, candidates in (
-                (held_centres, held["radii"], self._reach, self._held_poses, held_near),
-                (sawyer_centres, np.broadcast_to(sawyer.sawyer_radii, sawyer_centres.shape[:2]), 0.0,
-                 self._sawyer_poses, None)):
-            slots, a, b = _sphere_pairs(centres, radii, receiver["centres"], receiver["radii"], enclosing,
+        near = np.zeros(len(p), dtype=bool)
+        for centres, radii, reach, kind, candidates in (
+                (held_centres, held["radii"], self._reach, "held", held_near),
+                (sawyer_centres, np.broadcast_to(sawyer.sawyer_radii, sawyer_centres.shape[:2]), 0.0, "sawyer",
+                 None)):
+            pairs, a, b = _sphere_pairs(centres, radii, receiver["centres"], receiver["radii"], enclosing,
                                         reach + _REACH_SLACK, candidates)
-            if len(slots):
-                R_a, half_a, rounding_a = poses(slots, a, R)
-                bounds = distance_lower_bounds(centres[slots, a], R_a, half_a, rounding_a,
-                                               receiver["centres"][slots, b], receiver["rotations"][slots, b],
-                                               receiver["half"][slots, b], receiver["rounding"][slots, b])
-                near[slots[bounds < reach + _REACH_SLACK]] = True
-        counts = np.zeros(self.num_envs, dtype=int)
-        for slot in np.flatnonzero(near & query):
+            if not len(pairs):
+                continue
+            if kind == "held":
+                R_a, half_a, rounding_a = (R_WO[pairs] @ held["rotations"][pairs, a], held["half"][pairs, a],
+                                           held["rounding"][pairs, a])
+            else:
+                R_a, half_a, rounding_a = (R[pairs, bodies[a]] @ sawyer.sawyer_rotations[a], sawyer.sawyer_half[a],
+                                           sawyer.sawyer_rounding[a])
+            bounds = distance_lower_bounds(centres[pairs, a], R_a, half_a, rounding_a,
+                                           receiver["centres"][pairs, b], receiver["rotations"][pairs, b],
+                                           receiver["half"][pairs, b], receiver["rounding"][pairs, b])
+            near[pairs[bounds < reach + _REACH_SLACK]] = True
+        if query is not None:
+            near &= query
+        counts = np.zeros(len(p), dtype=int)
+        everyone = np.arange(len(p)) if slots is None else slots
+        for k in np.flatnonzero(near):
+            slot = everyone[k]
             backend = self._slot_backend[slot]
             backend.place(self._receiver_positions[slot], self.q[slot],
                           RigidTransform(RotationMatrix(self.R_WO[slot]), self.p_WO[slot]))
-            counts[slot] = backend.contact_count()
+            counts[k] = backend.contact_count()
         return counts
-
-    def _held_poses(self, slots, geometries, R):
-        """(rotations in world, half extents, radii) of the held geometries ``geometries`` of ``slots``."""
-        held = self._held_geometries
-        return (self.R_WO[slots] @ held["rotations"][slots, geometries], held["half"][slots, geometries],
-                held["rounding"][slots, geometries])
-
-    def _sawyer_poses(self, slots, geometries, R):
-        """The same for the Sawyer's geometries ``geometries`` (R: the bodies' world rotations)."""
-        sawyer = self._sawyer
-        return (R[slots, self._sawyer_bodies[geometries]] @ sawyer.sawyer_rotations[geometries],
-                sawyer.sawyer_half[geometries], sawyer.sawyer_rounding[geometries])
 
     def _evaluate(self, slots: np.ndarray, counts: np.ndarray, solver_failure: np.ndarray):
         """(observations, rewards, infos, statuses) of ``slots`` (``HandoverEnv._evaluate``),

@@ -165,16 +165,31 @@ class HandoverEnv(gym.Env):
         """Draws an episode from ``rng`` into ``episode`` and poses its ``backend`` at the
         start (a start touching the hand, or a receiver without room, redrawn: module
         docstring); returns the start's contact count (0 unless every draw touched).
-        ``reset`` and the batched env (``rl.envs.batched``) start episodes so."""
+        ``reset`` starts episodes so; the batched env (``rl.envs.batched``) the same way for
+        many at once, from ``draw_start`` and ``start_kept``."""
         for _ in range(START_ATTEMPTS):
-            self.episode = sample_episode(rng, self.topologies, self.config.start_noise,
-                                          self.config.near_start_fraction, self._scenario.receiver)
-            self.backend = self.backend_for(self.episode.topology)
-            self.backend.reset(self.episode, self.config.target_source)
+            room = self.draw_start(rng)
             count = self.backend.contact_count()
-            if count == 0 and self._receiver_has_room():
+            if self.start_kept(count, room):
                 break
         return count
+
+    def draw_start(self, rng) -> bool:
+        """One draw of ``start_episode``: the episode from ``rng`` into ``episode``, its
+        ``backend`` posed at the start; returns whether the receiver has room (always, without
+        ``receiver_clearance``)."""
+        self.episode = sample_episode(rng, self.topologies, self.config.start_noise,
+                                      self.config.near_start_fraction, self._scenario.receiver)
+        self.backend = self.backend_for(self.episode.topology)
+        self.backend.reset(self.episode, self.config.target_source)
+        clearance = self.config.receiver_clearance
+        return clearance is None or self.backend.object_clearance(self.backend.X_WT) > clearance
+
+    @staticmethod
+    def start_kept(count: int, room: bool) -> bool:
+        """Whether ``start_episode`` keeps a drawn start of ``count`` contacts with the hand and
+        ``room`` (``draw_start``'s answer)."""
+        return count == 0 and room
 
     def close_and_hold(self, timing: TrialTiming | None = None) -> Hold | None:
         """The closing check (``trials.closing``) of this episode's receiver from where the
@@ -185,10 +200,6 @@ class HandoverEnv(gym.Env):
         if self.fidelity != "dynamic":
             return None
         return self.backend.close_and_hold(timing or TrialTiming())
-
-    def _receiver_has_room(self) -> bool:
-        clearance = self.config.receiver_clearance
-        return clearance is None or self.backend.object_clearance(self.backend.X_WT) > clearance
 
     def step(self, action):
         if self.backend is None:
