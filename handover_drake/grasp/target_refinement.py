@@ -90,19 +90,43 @@ def _shape_sdf(shape):
     if isinstance(shape, Cylinder):
         radius, half_length = shape.radius(), 0.5 * shape.length()
 
-        def cylinder(x, y, z):
-            radial = np.sqrt(x * x + y * y) - radius
-            axial = np.abs(z) - half_length
-            outside = np.sqrt(np.maximum(radial, 0.0) ** 2 + np.maximum(axial, 0.0) ** 2)
-            return np.minimum(np.maximum(radial, axial), 0.0) + outside
+        def cylinder(x, y, z):  # in place where it can: the same operations, fewer arrays
+            radial = x * x
+            radial += y * y
+            np.sqrt(radial, out=radial)
+            radial -= radius
+            axial = np.abs(z)
+            axial -= half_length
+            inside = np.maximum(radial, axial)
+            np.minimum(inside, 0.0, out=inside)
+            outside = np.maximum(radial, 0.0, out=radial)
+            outside *= outside
+            np.maximum(axial, 0.0, out=axial)
+            axial *= axial
+            outside += axial
+            np.sqrt(outside, out=outside)
+            inside += outside
+            return inside
         return cylinder
     if isinstance(shape, Box):
         half_x, half_y, half_z = 0.5 * shape.width(), 0.5 * shape.depth(), 0.5 * shape.height()
 
-        def box(x, y, z):
-            qx, qy, qz = np.abs(x) - half_x, np.abs(y) - half_y, np.abs(z) - half_z
-            ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-            return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
+        def box(x, y, z):  # in place where it can: the same operations, fewer arrays
+            qx, qy, qz = np.abs(x), np.abs(y), np.abs(z)
+            qx -= half_x
+            qy -= half_y
+            qz -= half_z
+            inside = np.maximum(qx, qy)
+            np.maximum(inside, qz, out=inside)
+            np.minimum(inside, 0.0, out=inside)
+            for q in (qx, qy, qz):
+                np.maximum(q, 0.0, out=q)
+                q *= q
+            qx += qy
+            qx += qz
+            np.sqrt(qx, out=qx)
+            qx += inside
+            return qx
         return box
     raise ValueError(f"target refinement knows spheres, cylinders and boxes, not {type(shape).__name__}")
 
@@ -203,27 +227,43 @@ def _nearest_candidates(p_TP: np.ndarray, radii: np.ndarray, sdf, shifts: np.nda
     return p_TP[keep], radii[keep]
 
 
-def _blocked_clearances(p_TP: np.ndarray, shifts: np.ndarray, radii: np.ndarray, sdf, blocks: _Blocks) -> np.ndarray:
-    """``_shifted_clearances`` of every one of ``shifts`` at once, for many shifts: its bound
-    first about no shift, then block by block (``blocks``, ``_shift_blocks``: for a block
-    whose shifts lie within r of their centre c, the points within 2 r of the nearest at c),
-    each shift evaluated on its block's points only (the same minima, exactly)."""
-    count = len(shifts)
-    p_TP, radii = _nearest_candidates(p_TP, radii, sdf, shifts)
-    ordered, centres = shifts[blocks.order], blocks.centres
-    at_centres = sdf(*(p_TP[:, axis] - centres[:, axis, None] for axis in range(3))) - radii  # (blocks, M)
-    keep = at_centres <= (at_centres.min(axis=1) + 2.0 * blocks.radii + _PRUNE_SLACK)[:, None]
-    kept_blocks, kept_points = np.nonzero(keep)  # block by block
-    per_block = np.bincount(kept_blocks, minlength=len(centres))
-    first = np.cumsum(per_block) - per_block  # each block's first entry in kept_points
-    block = np.repeat(np.arange(len(centres)), np.diff(np.append(blocks.starts, count)))  # each ordered shift's
-    per_shift = per_block[block]
-    segments = np.cumsum(per_shift) - per_shift  # each ordered shift's first pair
-    pairs = kept_points[np.repeat(first[block] - segments, per_shift) + np.arange(segments[-1] + per_shift[-1])]
-    values = sdf(*(p_TP[pairs, axis] - np.repeat(ordered[:, axis], per_shift) for axis in range(3))) - radii[pairs]
-    clearances = np.empty(count)
-    clearances[blocks.order] = np.minimum.reduceat(values, segments)
-    return clearances
+class _BlockedClearances:
+    """``_shifted_clearances`` of ``shifts``, block by block on demand (``blocks``,
+    ``_shift_blocks``): its bound first about no shift, then per block (whose shifts lie within
+    r of their centre c) the points within 2 r of the nearest at c, each shift evaluated on its
+    block's points only (the same minima, exactly). ``low``, ``high`` (B,): bounds on the
+    clearances of each block's shifts (the clearance at c, +- r: a shift of length d changes a
+    signed distance by at most d); ``evaluate(blocks)`` sets ``values`` (K,) of those blocks'
+    shifts (NaN where not evaluated)."""
+
+    def __init__(self, p_TP: np.ndarray, shifts: np.ndarray, radii: np.ndarray, sdf, blocks: _Blocks):
+        self._p_TP, self._radii = _nearest_candidates(p_TP, radii, sdf, shifts)
+        self._sdf, self._blocks, self._ordered = sdf, blocks, shifts[blocks.order]
+        centres = blocks.centres
+        at_centres = sdf(*(self._p_TP[:, axis] - centres[:, axis, None] for axis in range(3))) - self._radii
+        nearest = at_centres.min(axis=1)  # (blocks,)
+        keep = at_centres <= (nearest + 2.0 * blocks.radii + _PRUNE_SLACK)[:, None]
+        self._kept_blocks, self._kept_points = np.nonzero(keep)  # block by block
+        self._per_block = np.bincount(self._kept_blocks, minlength=len(centres))
+        self._first = np.cumsum(self._per_block) - self._per_block  # each block's first entry in kept_points
+        self._sizes = np.diff(np.append(blocks.starts, len(shifts)))
+        self.low = nearest - blocks.radii - _PRUNE_SLACK
+        self.high = nearest + blocks.radii + _PRUNE_SLACK
+        self.values = np.full(len(shifts), np.nan)
+
+    def evaluate(self, chosen: np.ndarray) -> None:
+        """The clearances of the shifts of the blocks ``chosen`` (indices) into ``values``."""
+        blocks, sizes = self._blocks, self._sizes[chosen]
+        block = np.repeat(chosen, sizes)  # each chosen shift's block
+        ends = np.cumsum(sizes)
+        places = np.repeat(blocks.starts[chosen] - (ends - sizes), sizes) + np.arange(ends[-1])  # in the order
+        per_shift = self._per_block[block]
+        segments = np.cumsum(per_shift) - per_shift  # each chosen shift's first pair
+        pairs = self._kept_points[np.repeat(self._first[block] - segments, per_shift)
+                                  + np.arange(segments[-1] + per_shift[-1])]
+        values = self._sdf(*(self._p_TP[pairs, axis] - np.repeat(self._ordered[places, axis], per_shift)
+                             for axis in range(3))) - self._radii[pairs]
+        self.values[blocks.order[places]] = np.minimum.reduceat(values, segments)
 
 
 @dataclass(frozen=True)
@@ -236,6 +276,7 @@ class _Blocks:
     starts: np.ndarray
     centres: np.ndarray
     radii: np.ndarray
+    block_of: np.ndarray
 
 
 def _clearance(X_WO: RigidTransform, p_WP: np.ndarray, radii: np.ndarray, sdf) -> float:
@@ -282,18 +323,20 @@ def _shift_blocks(u: tuple[float, float, float], max_shift: float, lateral_reach
     centres = np.add.reduceat(shifts[order], starts, axis=0) / sizes[:, None]
     offsets = shifts[order] - np.repeat(centres, sizes, axis=0)
     radii = np.sqrt(np.maximum.reduceat(np.einsum("ij,ij->i", offsets, offsets), starts))
-    return _Blocks(order, starts, centres, radii)
+    block_of = np.empty(len(order), dtype=int)
+    block_of[order] = np.repeat(np.arange(len(starts)), sizes)
+    return _Blocks(order, starts, centres, radii, block_of)
 
 
 def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str | Topology, margin: float = DEFAULT_MARGIN,
                      max_shift: float = DEFAULT_MAX_SHIFT, lateral_reach: float = LATERAL_REACH,
-                     palm: PalmGeometry = DEFAULT_PALM) -> RigidTransform:
+                     palm: PalmGeometry = DEFAULT_PALM, hand: tuple | None = None) -> RigidTransform:
     """X_WT moved by the smallest shift (back along the object's approach direction by at
     most ``max_shift``, across it by at most ``lateral_reach``, m) after which the object
-    clears the keypoints' hand model (``hand_model`` with ``palm``)
-    by ``margin`` (m); see the module docstring."""
+    clears the keypoints' hand model (``hand_model`` with ``palm``; ``hand``: that model
+    where the caller has it) by ``margin`` (m); see the module docstring."""
     object_name = get_topology(topology).object_name
-    (p_WP, radii), sdf = hand_model(keypoints, palm), object_sdf(object_name)
+    (p_WP, radii), sdf = hand or hand_model(keypoints, palm), object_sdf(object_name)
     if _clearance(X_WT, p_WP, radii, sdf) >= margin:
         return X_WT
     shifts = _shifts(tuple(approach_direction(object_name)), max_shift, lateral_reach)
@@ -318,7 +361,7 @@ def palm_gap(X_WO: RigidTransform, keypoints, object_name: str, palm: PalmGeomet
 
 def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str | Topology, gap: float, margin: float = SEAT_MARGIN,
                  depth: float = SEAT_DEPTH, lateral_reach: float = LATERAL_REACH, max_tilt: float = 0.0,
-                 palm: PalmGeometry = DEFAULT_PALM) -> RigidTransform:
+                 palm: PalmGeometry = DEFAULT_PALM, hand: tuple | None = None) -> RigidTransform:
     """X_WT moved toward the palm (forward along the approach by at most ``depth``, across
     it by at most ``lateral_reach``, m) to the candidate whose ``palm_gap`` is the smallest
     (to ``STEP``; the nearest such move) not below ``gap``, among those that clear the hand
@@ -326,7 +369,8 @@ def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str | Topology, gap:
     is nearer the palm. With ``max_tilt`` (rad) the target may also turn about the palm
     normal (through its origin) by up to that, in steps of ``TILT_STEP``: the smallest turn
     whose seat reaches ``gap`` (to ``STEP``), else the turn whose seat comes nearest the
-    palm (the smaller turn on a tie). See the module docstring."""
+    palm (the smaller turn on a tie). ``hand``: the keypoints' ``hand_model`` with ``palm``
+    where the caller has it. See the module docstring."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     object_name = get_topology(topology).object_name
     sdf, palm_balls = object_sdf(object_name), palm_points(keypoints, palm)
@@ -334,7 +378,7 @@ def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str | Topology, gap:
     now = _clearance(X_WT, palm_balls, palm_radii, sdf)  # palm_gap, on the palm points built once
     if now <= gap:
         return X_WT
-    hand = hand_model(keypoints, palm)
+    hand = hand or hand_model(keypoints, palm)
     forward = tuple(-approach_direction(object_name))
     shifts, blocks = _shifts(forward, depth, lateral_reach), _shift_blocks(forward, depth, lateral_reach)
     normal = palm_normal(keypoints)
@@ -366,16 +410,35 @@ def _nearest_seat(X_WT: RigidTransform, hand, palm, sdf, shifts: np.ndarray, blo
     (p_WP, radii), (p_WPalm, palm_radii) = hand, palm
     X_TW = X_WT.inverse()
     p_TP, p_TPalm = X_TW.multiply(p_WP.T).T, X_TW.multiply(p_WPalm.T).T
-    gaps = _blocked_clearances(p_TPalm, shifts, palm_radii, sdf, blocks)
-    nearer = np.flatnonzero((gaps >= gap) & (gaps < gaps[0]))  # shifts[0] is no move
-    levels = np.round(gaps[nearer] / STEP)
-    for level in np.unique(levels):  # nearest the palm first; the hand's clearance only where needed
+    gaps = _BlockedClearances(p_TPalm, shifts, palm_radii, sdf, blocks)
+    gaps.evaluate(blocks.block_of[:1])  # shifts[0] is no move
+    now = gaps.values[0]
+    # the blocks that may hold a shift of a gap in [gap, now), by their lowest possible gap; evaluated
+    # in that order, as far as the lowest level found so far needs: every shift of it is then known
+    possible = np.flatnonzero((gaps.high >= gap) & (gaps.low < now))
+    by_low = possible[np.argsort(gaps.low[possible], kind="stable")]
+    lows, evaluated, tried = gaps.low[by_low], 0, set()
+    while True:
+        nearer = np.flatnonzero((gaps.values >= gap) & (gaps.values < now))  # NaN: not evaluated
+        levels = np.round(gaps.values[nearer] / STEP)
+        untried = levels[~np.isin(levels, list(tried))]
+        if len(untried):
+            level = untried.min()  # nearest the palm first; the hand's clearance only where needed
+            reach = evaluated + int(np.searchsorted(lows[evaluated:], (level + 0.5) * STEP + _PRUNE_SLACK, "right"))
+        elif evaluated < len(by_low):  # none yet: the next blocks, a level's worth
+            reach = evaluated + int(np.searchsorted(lows[evaluated:], lows[evaluated] + STEP, "right"))
+        else:
+            return None
+        if reach > evaluated:
+            gaps.evaluate(by_low[evaluated:reach])
+            evaluated = reach
+            continue
         at = nearer[levels == level]  # in the order of ``shifts``: the nearest move first
         clear = _shifted_clearances(p_TP, shifts[at], radii, sdf) >= margin
         if clear.any():
             k = at[np.argmax(clear)]
-            return X_WT @ RigidTransform(shifts[k]), float(gaps[k])
-    return None
+            return X_WT @ RigidTransform(shifts[k]), float(gaps.values[k])
+        tried.add(level)
 
 
 def refined_object_pose(keypoints, topology: str | Topology, lateral_reach: float = LATERAL_REACH,
@@ -389,8 +452,9 @@ def refined_object_pose(keypoints, topology: str | Topology, lateral_reach: floa
     receiver = get_receiver(DEFAULT_RECEIVER) if receiver is None else receiver
     record, fit, palm = get_topology(topology), receiver.target_fit(topology), receiver.palm
     X_WT = estimate_object_pose(keypoints, record) @ RigidTransform(np.asarray(fit.offset_T, dtype=float))
-    X_WT = clear_of_fingers(X_WT, keypoints, record, lateral_reach=lateral_reach, palm=palm)
+    hand = hand_model(keypoints, palm)
+    X_WT = clear_of_fingers(X_WT, keypoints, record, lateral_reach=lateral_reach, palm=palm, hand=hand)
     if fit.seat_gap is None:
         return X_WT
     return seat_in_palm(X_WT, keypoints, record, fit.seat_gap, lateral_reach=lateral_reach,
-                        max_tilt=np.deg2rad(fit.seat_tilt_deg), palm=palm)
+                        max_tilt=np.deg2rad(fit.seat_tilt_deg), palm=palm, hand=hand)

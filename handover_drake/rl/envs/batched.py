@@ -385,33 +385,44 @@ class BatchedHandoverEnv(VecEnv):
         held = {name: rows(array) for name, array in self._held_geometries.items()}
         sawyer, enclosing = self._sawyer, tuple(rows(array) for array in self._receiver_enclosing)
         R_WO, p_WO = rows(self.R_WO), rows(self.p_WO)
-        gap = p_WO - enclosing[0]
-        held_near = np.flatnonzero(np.einsum("ij,ij->i", gap, gap)
-                                   < (rows(self._held_reach) + enclosing[1] + self._reach + _REACH_SLACK) ** 2)
-        held_centres = np.zeros(held["offsets"].shape)  # of the slots held_near only
-        held_centres[held_near] = p_WO[held_near, None] + np.einsum("nij,ngj->ngi", R_WO[held_near],
-                                                                    held["offsets"][held_near])
-        bodies = self._sawyer_bodies
-        sawyer_centres = p[:, bodies] + np.einsum("ngij,gj->ngi", R[:, bodies], sawyer.sawyer_offsets)
+        centre, radius = enclosing
         near = np.zeros(len(p), dtype=bool)
-        for centres, radii, reach, kind, candidates in (
-                (held_centres, held["radii"], self._reach, "held", held_near),
-                (sawyer_centres, np.broadcast_to(sawyer.sawyer_radii, sawyer_centres.shape[:2]), 0.0, "sawyer",
-                 None)):
-            pairs, a, b = _sphere_pairs(centres, radii, receiver["centres"], receiver["radii"], enclosing,
-                                        reach + _REACH_SLACK, candidates)
-            if not len(pairs):
-                continue
-            if kind == "held":
-                R_a, half_a, rounding_a = (R_WO[pairs] @ held["rotations"][pairs, a], held["half"][pairs, a],
-                                           held["rounding"][pairs, a])
-            else:
-                R_a, half_a, rounding_a = (R[pairs, bodies[a]] @ sawyer.sawyer_rotations[a], sawyer.sawyer_half[a],
-                                           sawyer.sawyer_rounding[a])
-            bounds = distance_lower_bounds(centres[pairs, a], R_a, half_a, rounding_a,
-                                           receiver["centres"][pairs, b], receiver["rotations"][pairs, b],
-                                           receiver["half"][pairs, b], receiver["rounding"][pairs, b])
-            near[pairs[bounds < reach + _REACH_SLACK]] = True
+        # the held geometries: the slots whose held ball meets the receiver's enclosing sphere, then
+        # each geometry's sphere against it (in the held frame: R_WO^T (c - p_WO) against the offsets)
+        gap = centre - p_WO
+        held_near = np.flatnonzero(np.einsum("ij,ij->i", gap, gap)
+                                   < (rows(self._held_reach) + radius + self._reach + _REACH_SLACK) ** 2)
+        reach = self._reach + _REACH_SLACK
+        if len(held_near):
+            R_near = R_WO[held_near]
+            offsets = held["offsets"][held_near] - _apply(_transpose(R_near), gap[held_near])[:, None]
+            k, a = np.nonzero(np.einsum("kgi,kgi->kg", offsets, offsets)
+                              < np.maximum(held["radii"][held_near] + radius[held_near, None] + reach, 0.0) ** 2)
+            slots_a = held_near[k]
+            centres = p_WO[slots_a] + _apply(R_near[k], held["offsets"][slots_a, a])
+            pairs, a, b = _sphere_pairs(centres, held["radii"][slots_a, a], slots_a, a, receiver, reach)
+        if len(held_near) and len(pairs):
+            bounds = distance_lower_bounds(centres[pairs], R_WO[slots_a[pairs]] @ held["rotations"][slots_a[pairs], a],
+                                           held["half"][slots_a[pairs], a], held["rounding"][slots_a[pairs], a],
+                                           *(receiver[name][slots_a[pairs], b]
+                                             for name in ("centres", "rotations", "half", "rounding")))
+            near[slots_a[pairs[bounds < reach]]] = True
+        # the Sawyer's geometries: each one's sphere against the enclosing sphere, then the pairs
+        bodies = self._sawyer_bodies
+        centres = p[:, bodies] + np.einsum("ngij,gj->ngi", R[:, bodies], sawyer.sawyer_offsets)
+        gap = centres - centre[:, None]
+        slots_a, a = np.nonzero(np.einsum("ngi,ngi->ng", gap, gap)
+                                < np.maximum(sawyer.sawyer_radii + radius[:, None] + _REACH_SLACK, 0.0) ** 2)
+        if len(slots_a):
+            centres = centres[slots_a, a]
+            pairs, a, b = _sphere_pairs(centres, sawyer.sawyer_radii[a], slots_a, a, receiver, _REACH_SLACK)
+        if len(slots_a) and len(pairs):
+            slots_p = slots_a[pairs]
+            bounds = distance_lower_bounds(centres[pairs], R[slots_p, bodies[a]] @ sawyer.sawyer_rotations[a],
+                                           sawyer.sawyer_half[a], sawyer.sawyer_rounding[a],
+                                           *(receiver[name][slots_p, b]
+                                             for name in ("centres", "rotations", "half", "rounding")))
+            near[slots_p[bounds < _REACH_SLACK]] = True
         if query is not None:
             near &= query
         counts = np.zeros(len(p), dtype=int)
@@ -478,21 +489,15 @@ def _enclosing_sphere(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarra
     return centre, float((np.linalg.norm(centres - centre, axis=1) + radii).max())
 
 
-def _sphere_pairs(centres_a, radii_a, centres_b, radii_b, enclosing_b, reach: float, near=None):
-    """(slots, a, b): the pairs of a slot's spheres of set a (N, A, 3), (N, A) and of set b
-    (N, B, 3), (N, B) that come within ``reach`` of each other, among the slots ``near``
-    (indices; default all). First against ``enclosing_b`` (centres (N, 3), radii (N,): a
-    sphere around each slot's set b), then sphere by sphere for the slots that pass."""
-    near = np.arange(len(centres_a)) if near is None else near
-    centre, enclosing = enclosing_b[0][near], enclosing_b[1][near]
-    gap = centres_a[near] - centre[:, None]
-    passing = (np.einsum("nak,nak->na", gap, gap) < np.maximum(radii_a[near] + enclosing[:, None] + reach, 0.0) ** 2
-               ).any(axis=1)
-    near = near[passing]
-    gap = centres_a[near][:, :, None] - centres_b[near][:, None]
-    reach_ab = np.maximum(radii_a[near][:, :, None] + radii_b[near][:, None] + reach, 0.0)
-    slots, a, b = np.nonzero(np.einsum("nabk,nabk->nab", gap, gap) < reach_ab ** 2)
-    return near[slots], a, b
+def _sphere_pairs(centres, radii, slots, geometries, receiver: dict, reach: float):
+    """(pairs, a, b): the spheres (P, 3), ``radii`` (P,), each of ``geometries`` (P,) of the
+    slot ``slots`` (P,), whose distance to one of that slot's receiver spheres b
+    (``receiver["centres"]``, ``["radii"]``) is below ``reach``: the indices p into them, with
+    geometries[p], and b."""
+    gap = centres[:, None] - receiver["centres"][slots]
+    reach_b = np.maximum(radii[:, None] + receiver["radii"][slots] + reach, 0.0)
+    pairs, b = np.nonzero(np.einsum("pbk,pbk->pb", gap, gap) < reach_b ** 2)
+    return pairs, geometries[pairs], b
 
 
 def _slot_table(n: int, **shapes) -> dict:

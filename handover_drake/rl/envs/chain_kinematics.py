@@ -68,6 +68,19 @@ class ChainKinematics:
             if not progressed:
                 raise ValueError("ChainKinematics: the plant's joints do not form a tree from the world")
         self._order = order
+        # the bodies joined to the world by welds alone have constant poses, and a revolute joint on
+        # one a constant frame F: both made once ({slot: (R, p)}; {child slot: (R_WF, p_WF, R_WF K,
+        # R_WF K^2, the axis in world)})
+        self._fixed = {0: (np.eye(3), np.zeros(3))}
+        self._fixed_frames = {}
+        for child, parent, R_PF, p_PF, axis, K, K2, _, R_MC, p_MC in self._steps:
+            if parent in self._fixed:
+                R_P, p_P = self._fixed[parent]
+                R_WF, p_WF = R_P @ R_PF, p_P + R_P @ p_PF
+                if axis is None:
+                    self._fixed[child] = (R_WF @ R_MC, p_WF + R_WF @ p_MC)
+                else:
+                    self._fixed_frames[child] = (R_WF, p_WF, R_WF @ K, R_WF @ K2, R_WF @ axis)
         self.bodies = [None] * len(order)
         for body, slot in order.items():
             self.bodies[slot] = plant.get_body(body).name()
@@ -82,6 +95,18 @@ class ChainKinematics:
         R[:, 0], p[:, 0] = np.eye(3), 0.0
         axes = []
         for child, parent, R_PF, p_PF, axis, K, K2, index, R_MC, p_MC in self._steps:
+            if child in self._fixed:
+                R[:, child], p[:, child] = self._fixed[child]
+                continue
+            if child in self._fixed_frames:  # Rodrigues (below) with a constant R_WF
+                R_WF, p_WF, R_WFK, R_WFK2, axis_W = self._fixed_frames[child]
+                angle = q[:, index, None, None]
+                R_WM = R_WF + np.sin(angle) * R_WFK + (1.0 - np.cos(angle)) * R_WFK2
+                axes.append((child, np.broadcast_to(axis_W, (n, 3)), np.broadcast_to(p_WF, (n, 3)), index))
+                R_M = R_WM.reshape(3 * n, 3)
+                R[:, child] = (R_M @ R_MC).reshape(n, 3, 3)
+                p[:, child] = p_WF + (R_M @ p_MC).reshape(n, 3)
+                continue
             R_P = R[:, parent].reshape(3 * n, 3)  # products with a constant matrix as one matrix product
             R_WF = (R_P @ R_PF).reshape(n, 3, 3)
             p_WF = p[:, parent] + (R_P @ p_PF).reshape(n, 3)
