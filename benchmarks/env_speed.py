@@ -3,6 +3,7 @@
     python benchmarks/env_speed.py [--steps 4000] [--dynamic-steps 100] [--repeats 1] [--shield MM]
         [--dynamic-scenarios NAME ...]
     python benchmarks/env_speed.py --batched 64 [256 ...] [--old-tree DIR] [--steps 4000] [--repeats 3] [--tiny]
+    python benchmarks/env_speed.py --batched 1024 --profile [--steps 4000] [--tiny]
 
 Random actions, episodes reset as they end (resets included, station construction
 excluded: each process builds the stations of all topologies first). 2 processes = an SB3
@@ -22,7 +23,9 @@ env in one process (a DummyVecEnv of 1, as above) with the batched env
 ``--old-tree`` (a checkout of older code, e.g. a git worktree, run in a subprocess with it
 on PYTHONPATH; default: this checkout), the batched env of this checkout, per wall second
 and per CPU second of its process (one thread: the rate that five engineers' processes on
-two shared cores disturb least). ``--tiny``: a few steps, to check that it runs (its figures
+two shared cores disturb least). With ``--profile`` it prints instead where the batched env's
+time goes (cProfile's cumulative time of its parts per slot-step, ``PROFILED``; it runs on
+older code too, ``PYTHONPATH`` at that checkout). ``--tiny``: a few steps, to check that it runs (its figures
 mean nothing).
 """
 
@@ -77,9 +80,9 @@ def steps_per_second(fidelity: str, env_kwargs: dict, processes: int, steps: int
         env.close()
 
 
-def batched_steps_per_second(slots: int, steps: int) -> tuple[float, float]:
-    """(steps per wall second, per CPU second of this process), all slots together, of the
-    batched env of the default env config."""
+def batched_steps_per_second(slots: int, steps: int, profiler=None) -> tuple[float, float, int]:
+    """(steps per wall second, per CPU second of this process, steps of each slot), all slots
+    together, of the batched env of the default env config (under ``profiler`` if given)."""
     from handover_drake.rl.env_config import HandoverEnvConfig
     from handover_drake.rl.envs.batched import make_batched_env
     from handover_drake.rl.envs.registration import MAX_EPISODE_STEPS
@@ -92,13 +95,48 @@ def batched_steps_per_second(slots: int, steps: int) -> tuple[float, float]:
         env.reset()
         rng = np.random.default_rng(0)
         iterations = max(steps // slots, 3 * MAX_EPISODE_STEPS)  # at least 3 episodes per slot: resets included
+        if profiler is not None:
+            profiler.enable()
         started, cpu_started = time.perf_counter(), time.process_time()
         for _ in range(iterations):
             env.step(rng.uniform(-1, 1, (slots, 6)).astype(np.float32))
-        return (iterations * slots / (time.perf_counter() - started),
-                iterations * slots / (time.process_time() - cpu_started))
+        wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
+        if profiler is not None:
+            profiler.disable()
+        return iterations * slots / wall, iterations * slots / cpu, iterations
     finally:
         env.close()
+
+
+# the batched env's parts that --profile reports (cProfile's cumulative time of these functions)
+PROFILED = (("episode starts", "batched.py", "_start"), ("  a start's draw", "handover_env.py", "draw_start"),
+            ("  a start's draw", "handover_env.py", "start_episode"),
+            ("    its target (keypoints, eq. 1, refinement)", "receiver_target.py", "receiver_target"),
+            ("      the refinement", "target_refinement.py", "refined_object_pose"),
+            ("Drake's contact queries (starts and steps)", "kinematic.py", "contact_count"),
+            ("twist", "batched.py", "_integrate_twist"), ("arm (IK)", "batched.py", "_move_arm"),
+            ("contact bound and queries", "batched.py", "_contact_counts"),
+            ("observations, reward, info", "batched.py", "_evaluate"))
+
+
+def profile_batched(slots: int, steps: int) -> None:
+    """Prints where the batched env's time goes (``PROFILED``), in microseconds per slot-step of
+    cProfile's cumulative time (which cProfile itself inflates, the Python calls most)."""
+    import cProfile
+    import pstats
+
+    profiler = cProfile.Profile()
+    iterations = batched_steps_per_second(slots, steps, profiler)[2]
+    stats = pstats.Stats(profiler).stats
+    print(f"cProfile of the batched env, N={slots}, {iterations} steps of every slot (random actions), "
+          "microseconds per slot-step (cumulative, calls):")
+    for label, file, name in PROFILED:
+        found = [(value[3], value[1]) for (path, _, function), value in stats.items()
+                 if path.endswith(file) and function == name]
+        for cumulative, calls in found:
+            print(f"  {label:<48} {1e6 * cumulative / (iterations * slots):7.2f}  {calls:>7}")
+    total = sum(value[2] for value in stats.values())
+    print(f"summary: N={slots}, {1e6 * total / (iterations * slots):.2f} us per slot-step in all under cProfile")
 
 
 def single_in_tree(tree: str, steps: int) -> tuple[float, float]:
@@ -120,7 +158,7 @@ def compare_batched(args) -> None:
     for _ in range(args.repeats):
         rates[names[0]].append(single_in_tree(tree, args.steps))
         for n, name in zip(args.batched, names[1:]):
-            rates[name].append(batched_steps_per_second(n, args.steps * 4))
+            rates[name].append(batched_steps_per_second(n, args.steps * 4)[:2])
     median = {name: np.median(np.array(measured), axis=0) for name, measured in rates.items()}
     base_wall, base_cpu = median[names[0]]
     print(f"single env from {tree}; one core (OMP_NUM_THREADS=1), {args.repeats} turn(s); per CPU second: "
@@ -149,6 +187,8 @@ def main() -> None:
     parser.add_argument("--batched", type=int, nargs="+", metavar="N",
                         help="compare the batched env of N slots with the single env instead (module docstring)")
     parser.add_argument("--old-tree", metavar="DIR", help="with --batched: the checkout whose single env to time")
+    parser.add_argument("--profile", action="store_true",
+                        help="with --batched: where the batched env's time goes instead (cProfile, each N)")
     parser.add_argument("--single-only", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--tiny", action="store_true",
                         help="a smoke run of seconds (20 kinematic and 3 dynamic steps; with --batched 300 steps "
@@ -164,7 +204,11 @@ def main() -> None:
     if args.batched:
         if min(args.batched) < 1:
             parser.error(f"--batched: N >= 1, got {args.batched}")
-        compare_batched(args)
+        if args.profile:
+            for slots in args.batched:
+                profile_batched(slots, args.steps * 4)
+        else:
+            compare_batched(args)
         return
     # (name, fidelity, processes, steps, env keywords as sorted pairs)
     configurations = [(fidelity, fidelity, processes, steps, ())

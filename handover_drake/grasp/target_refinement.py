@@ -150,27 +150,30 @@ def finger_points(keypoints: np.ndarray, finger_radius: float = DEFAULT_PALM.fin
     return (a[:, None] + _BONE_STEPS * (b - a)[:, None]).reshape(-1, 3)
 
 
-def palm_points(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM) -> np.ndarray:
+def palm_points(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM, R_WP: np.ndarray | None = None) -> np.ndarray:
     """Points (_PALM_GRID**2, 3) spanning the palm (the fan from the wrist to the line of the
     index and little knuckles), ``palm.depth - palm.finger_radius`` in front of it along the
-    palm normal: with the capsules' radius, the palm's surface lies ``palm.depth`` in front."""
+    palm normal: with the capsules' radius, the palm's surface lies ``palm.depth`` in front.
+    ``R_WP``: the keypoints' ``preprocessing.palm_frame`` rotation where the caller has it."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     wrist = keypoints[WRIST]
     t = _spacing(1.0, _PALM_GRID)
     index, little = keypoints[KEYPOINT_INDEX["index_mcp"]], keypoints[KEYPOINT_INDEX["little_mcp"]]
     knuckles = index + np.outer(t, little - index)
     fan = wrist + t[:, None, None] * (knuckles[None, :, :] - wrist)
-    return fan.reshape(-1, 3) + (palm.depth - palm.finger_radius) * palm_normal(keypoints)
+    normal = palm_normal(keypoints) if R_WP is None else R_WP[:, 2]
+    return fan.reshape(-1, 3) + (palm.depth - palm.finger_radius) * normal
 
 
-def palm_edge_points(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM) -> np.ndarray:
+def palm_edge_points(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM,
+                     R_WP: np.ndarray | None = None) -> np.ndarray:
     """Points (_EDGE_COLUMNS * _EDGE_ROWS, 3) ``palm.edge_radius`` under the palm's radial
     edge (``palm.edge_depth`` in front of the wrist/knuckle plane): the strip of the palm
     beside the index finger, from its knuckle ``palm.radial_extent`` radially (away from the
     little finger) and ``palm.edge_length`` back toward the wrist (``preprocessing.palm_frame``'s
-    axes)."""
+    axes; ``R_WP``: its rotation where the caller has it)."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
-    R_WP, _ = palm_frame(keypoints)
+    R_WP = palm_frame(keypoints)[0] if R_WP is None else R_WP
     across, forward, normal = R_WP.T
     index = keypoints[KEYPOINT_INDEX["index_mcp"]]
     radial = across if across.dot(index - keypoints[KEYPOINT_INDEX["little_mcp"]]) > 0.0 else -across
@@ -187,16 +190,19 @@ def _spacing(stop: float, count: int) -> np.ndarray:
     return steps
 
 
-def hand_model(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM) -> tuple[np.ndarray, np.ndarray]:
+def hand_model(keypoints: np.ndarray, palm: PalmGeometry = DEFAULT_PALM,
+               R_WP: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The refinement's model of the receiver's hand: points (M, 3) and radii (M,), the
     hand being the union of the balls: ``finger_points`` and ``palm_points`` of radius
     ``palm.finger_radius``, ``palm_edge_points`` of radius ``palm.edge_radius`` (a
-    ``palm.depth`` of 0: the fingers only; a ``palm.radial_extent`` of 0: no edge strip)."""
+    ``palm.depth`` of 0: the fingers only; a ``palm.radial_extent`` of 0: no edge strip).
+    ``R_WP``: the keypoints' ``preprocessing.palm_frame`` rotation where the caller has it."""
     parts = [(finger_points(keypoints, palm.finger_radius), palm.finger_radius)]
     if palm.depth > 0.0:
-        parts.append((palm_points(keypoints, palm), palm.finger_radius))
+        R_WP = palm_frame(np.asarray(keypoints, dtype=float).reshape(21, 3))[0] if R_WP is None else R_WP
+        parts.append((palm_points(keypoints, palm, R_WP), palm.finger_radius))
         if palm.radial_extent > 0.0:
-            parts.append((palm_edge_points(keypoints, palm), palm.edge_radius))
+            parts.append((palm_edge_points(keypoints, palm, R_WP), palm.edge_radius))
     return (np.concatenate([points for points, _ in parts]),
             np.concatenate([np.full(len(points), radius) for points, radius in parts]))
 
@@ -330,7 +336,8 @@ def _shift_blocks(u: tuple[float, float, float], max_shift: float, lateral_reach
 
 def clear_of_fingers(X_WT: RigidTransform, keypoints, topology: str | Topology, margin: float = DEFAULT_MARGIN,
                      max_shift: float = DEFAULT_MAX_SHIFT, lateral_reach: float = LATERAL_REACH,
-                     palm: PalmGeometry = DEFAULT_PALM, hand: tuple | None = None) -> RigidTransform:
+                     palm: PalmGeometry = DEFAULT_PALM, hand: tuple | None = None,
+                 R_WP: np.ndarray | None = None) -> RigidTransform:
     """X_WT moved by the smallest shift (back along the object's approach direction by at
     most ``max_shift``, across it by at most ``lateral_reach``, m) after which the object
     clears the keypoints' hand model (``hand_model`` with ``palm``; ``hand``: that model
@@ -361,7 +368,8 @@ def palm_gap(X_WO: RigidTransform, keypoints, object_name: str, palm: PalmGeomet
 
 def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str | Topology, gap: float, margin: float = SEAT_MARGIN,
                  depth: float = SEAT_DEPTH, lateral_reach: float = LATERAL_REACH, max_tilt: float = 0.0,
-                 palm: PalmGeometry = DEFAULT_PALM, hand: tuple | None = None) -> RigidTransform:
+                 palm: PalmGeometry = DEFAULT_PALM, hand: tuple | None = None,
+                 R_WP: np.ndarray | None = None) -> RigidTransform:
     """X_WT moved toward the palm (forward along the approach by at most ``depth``, across
     it by at most ``lateral_reach``, m) to the candidate whose ``palm_gap`` is the smallest
     (to ``STEP``; the nearest such move) not below ``gap``, among those that clear the hand
@@ -369,19 +377,21 @@ def seat_in_palm(X_WT: RigidTransform, keypoints, topology: str | Topology, gap:
     is nearer the palm. With ``max_tilt`` (rad) the target may also turn about the palm
     normal (through its origin) by up to that, in steps of ``TILT_STEP``: the smallest turn
     whose seat reaches ``gap`` (to ``STEP``), else the turn whose seat comes nearest the
-    palm (the smaller turn on a tie). ``hand``: the keypoints' ``hand_model`` with ``palm``
-    where the caller has it. See the module docstring."""
+    palm (the smaller turn on a tie). ``hand``, ``R_WP``: the keypoints' ``hand_model`` with
+    ``palm`` and ``preprocessing.palm_frame`` rotation where the caller has them. See the
+    module docstring."""
     keypoints = np.asarray(keypoints, dtype=float).reshape(21, 3)
     object_name = get_topology(topology).object_name
-    sdf, palm_balls = object_sdf(object_name), palm_points(keypoints, palm)
+    R_WP = palm_frame(keypoints)[0] if R_WP is None else R_WP
+    sdf, palm_balls = object_sdf(object_name), palm_points(keypoints, palm, R_WP)
     palm_radii = np.full(len(palm_balls), palm.finger_radius)
     now = _clearance(X_WT, palm_balls, palm_radii, sdf)  # palm_gap, on the palm points built once
     if now <= gap:
         return X_WT
-    hand = hand or hand_model(keypoints, palm)
+    hand = hand or hand_model(keypoints, palm, R_WP)
     forward = tuple(-approach_direction(object_name))
     shifts, blocks = _shifts(forward, depth, lateral_reach), _shift_blocks(forward, depth, lateral_reach)
-    normal = palm_normal(keypoints)
+    normal = R_WP[:, 2]  # the palm normal
     best = None  # (seated pose, its gap in STEPs)
     for tilt in _tilts(max_tilt):
         X_WTilted = RigidTransform(RotationMatrix(AngleAxis(tilt, normal)) @ X_WT.rotation(), X_WT.translation())
@@ -452,9 +462,10 @@ def refined_object_pose(keypoints, topology: str | Topology, lateral_reach: floa
     receiver = get_receiver(DEFAULT_RECEIVER) if receiver is None else receiver
     record, fit, palm = get_topology(topology), receiver.target_fit(topology), receiver.palm
     X_WT = estimate_object_pose(keypoints, record) @ RigidTransform(np.asarray(fit.offset_T, dtype=float))
-    hand = hand_model(keypoints, palm)
+    R_WP = palm_frame(keypoints)[0]
+    hand = hand_model(keypoints, palm, R_WP)
     X_WT = clear_of_fingers(X_WT, keypoints, record, lateral_reach=lateral_reach, palm=palm, hand=hand)
     if fit.seat_gap is None:
         return X_WT
     return seat_in_palm(X_WT, keypoints, record, fit.seat_gap, lateral_reach=lateral_reach,
-                        max_tilt=np.deg2rad(fit.seat_tilt_deg), palm=palm, hand=hand)
+                        max_tilt=np.deg2rad(fit.seat_tilt_deg), palm=palm, hand=hand, R_WP=R_WP)

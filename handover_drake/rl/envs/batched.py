@@ -32,6 +32,7 @@ Not supported (ValueError): the dynamic fidelity, the clearance shield, a moving
 from __future__ import annotations
 
 import numpy as np
+import torch
 from gymnasium.utils import seeding
 from pydrake.math import RigidTransform, RotationMatrix
 from stable_baselines3.common.vec_env import VecEnv
@@ -349,7 +350,8 @@ class BatchedHandoverEnv(VecEnv):
         p_goal = self.p_WO + response * (self.p_WD - self.p_WO)
         q, R_WO, p_WO = self.q.copy(), self.R_WO.copy(), self.p_WO.copy()
         J = self._J
-        J_pinv = _transpose(J) @ np.linalg.inv(J @ _transpose(J) + IK_DAMPING * np.eye(6))
+        # torch's batched inverse: less overhead per small matrix than numpy's
+        J_pinv = _transpose(J) @ torch.linalg.inv(torch.from_numpy(J @ _transpose(J) + IK_DAMPING * np.eye(6))).numpy()
         active = np.ones(self.num_envs, dtype=bool)
         poses = None
         for _ in range(IK_ITERATIONS):
