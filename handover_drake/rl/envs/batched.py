@@ -481,8 +481,9 @@ def _transpose(R: np.ndarray) -> np.ndarray:
 
 
 def _apply(M: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Each matrix of ``M`` (N, a, b) times the matching vector of ``v`` (N, b)."""
-    return (M @ v[..., None])[..., 0]
+    """Each matrix of ``M`` (N, a, b) times the matching vector of ``v`` (N, b) (einsum: for
+    small matrices a few times faster than matmul's batched product)."""
+    return np.einsum("...ij,...j->...i", M, v)
 
 
 def _enclosing_sphere(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, float]:

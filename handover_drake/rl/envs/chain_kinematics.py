@@ -90,13 +90,13 @@ class ChainKinematics:
         in ``bodies`` order, and per revolute joint (body slot, world axis (N, 3), world
         origin (N, 3))."""
         n = len(q)
-        R = np.empty((n, len(self._order), 3, 3))
-        p = np.empty((n, len(self._order), 3))
-        R[:, 0], p[:, 0] = np.eye(3), 0.0
+        R = np.empty((len(self._order), n, 3, 3))  # body-major: each body's block contiguous
+        p = np.empty((len(self._order), n, 3))
+        R[0], p[0] = np.eye(3), 0.0
         axes = []
         for child, parent, R_PF, p_PF, axis, K, K2, index, R_MC, p_MC in self._steps:
             if child in self._fixed:
-                R[:, child], p[:, child] = self._fixed[child]
+                R[child], p[child] = self._fixed[child]
                 continue
             if child in self._fixed_frames:  # Rodrigues (below) with a constant R_WF
                 R_WF, p_WF, R_WFK, R_WFK2, axis_W = self._fixed_frames[child]
@@ -104,12 +104,12 @@ class ChainKinematics:
                 R_WM = R_WF + np.sin(angle) * R_WFK + (1.0 - np.cos(angle)) * R_WFK2
                 axes.append((child, np.broadcast_to(axis_W, (n, 3)), np.broadcast_to(p_WF, (n, 3)), index))
                 R_M = R_WM.reshape(3 * n, 3)
-                R[:, child] = (R_M @ R_MC).reshape(n, 3, 3)
-                p[:, child] = p_WF + (R_M @ p_MC).reshape(n, 3)
+                R[child] = (R_M @ R_MC).reshape(n, 3, 3)
+                p[child] = p_WF + (R_M @ p_MC).reshape(n, 3)
                 continue
-            R_P = R[:, parent].reshape(3 * n, 3)  # products with a constant matrix as one matrix product
+            R_P = R[parent].reshape(3 * n, 3)  # products with a constant matrix as one matrix product
             R_WF = (R_P @ R_PF).reshape(n, 3, 3)
-            p_WF = p[:, parent] + (R_P @ p_PF).reshape(n, 3)
+            p_WF = p[parent] + (R_P @ p_PF).reshape(n, 3)
             if axis is None:
                 R_WM = R_WF
             else:  # Rodrigues: R_WF (I + sin K + (1 - cos) K^2), K the axis' cross-product matrix
@@ -119,9 +119,9 @@ class ChainKinematics:
                         + (1.0 - np.cos(angle)) * (R_F @ K2).reshape(n, 3, 3))
                 axes.append((child, (R_F @ axis).reshape(n, 3), p_WF, index))
             R_M = R_WM.reshape(3 * n, 3)
-            R[:, child] = (R_M @ R_MC).reshape(n, 3, 3)
-            p[:, child] = p_WF + (R_M @ p_MC).reshape(n, 3)
-        return R, p, axes
+            R[child] = (R_M @ R_MC).reshape(n, 3, 3)
+            p[child] = p_WF + (R_M @ p_MC).reshape(n, 3)
+        return np.swapaxes(R, 0, 1), np.swapaxes(p, 0, 1), axes
 
     def frame_offset(self, plant: MultibodyPlant, frame_name: str) -> tuple[str, np.ndarray, np.ndarray]:
         """(body name, R_BF, p_BF): where the frame ``frame_name`` of ``plant`` (this chain's
