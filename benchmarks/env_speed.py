@@ -24,8 +24,8 @@ env in one process (a DummyVecEnv of 1, as above) with the batched env
 on PYTHONPATH; default: this checkout), the batched env of this checkout, per wall second
 and per CPU second of its process (one thread: the rate that five engineers' processes on
 two shared cores disturb least). With ``--profile`` it prints instead where the batched env's
-time goes (cProfile's cumulative time of its parts per slot-step, ``PROFILED``; it runs on
-older code too, ``PYTHONPATH`` at that checkout). ``--tiny``: a few steps, to check that it runs (its figures
+time goes (the CPU time of its parts per slot-step, ``PROFILED``; it runs on older code too,
+``PYTHONPATH`` at that checkout). ``--tiny``: a few steps, to check that it runs (its figures
 mean nothing).
 """
 
@@ -80,9 +80,10 @@ def steps_per_second(fidelity: str, env_kwargs: dict, processes: int, steps: int
         env.close()
 
 
-def batched_steps_per_second(slots: int, steps: int, profiler=None) -> tuple[float, float, int]:
+def batched_steps_per_second(slots: int, steps: int, reset_timers=None) -> tuple[float, float, int]:
     """(steps per wall second, per CPU second of this process, steps of each slot), all slots
-    together, of the batched env of the default env config (under ``profiler`` if given)."""
+    together, of the batched env of the default env config (``reset_timers`` called as the
+    timing starts)."""
     from handover_drake.rl.env_config import HandoverEnvConfig
     from handover_drake.rl.envs.batched import make_batched_env
     from handover_drake.rl.envs.registration import MAX_EPISODE_STEPS
@@ -95,48 +96,72 @@ def batched_steps_per_second(slots: int, steps: int, profiler=None) -> tuple[flo
         env.reset()
         rng = np.random.default_rng(0)
         iterations = max(steps // slots, 3 * MAX_EPISODE_STEPS)  # at least 3 episodes per slot: resets included
-        if profiler is not None:
-            profiler.enable()
+        if reset_timers is not None:
+            reset_timers()
         started, cpu_started = time.perf_counter(), time.process_time()
         for _ in range(iterations):
             env.step(rng.uniform(-1, 1, (slots, 6)).astype(np.float32))
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
-        if profiler is not None:
-            profiler.disable()
         return iterations * slots / wall, iterations * slots / cpu, iterations
     finally:
         env.close()
 
 
-# the batched env's parts that --profile reports (cProfile's cumulative time of these functions)
-PROFILED = (("episode starts", "batched.py", "_start"), ("  a start's draw", "handover_env.py", "draw_start"),
-            ("  a start's draw", "handover_env.py", "start_episode"),
-            ("    its target (keypoints, eq. 1, refinement)", "receiver_target.py", "receiver_target"),
-            ("      the refinement", "target_refinement.py", "refined_object_pose"),
-            ("Drake's contact queries (starts and steps)", "kinematic.py", "contact_count"),
-            ("twist", "batched.py", "_integrate_twist"), ("arm (IK)", "batched.py", "_move_arm"),
-            ("contact bound and queries", "batched.py", "_contact_counts"),
-            ("observations, reward, info", "batched.py", "_evaluate"))
+# the batched env's parts that --profile times: (label, module, class or None, function); the
+# draw is start_episode in code before draw_start
+PROFILED = (("episode starts", "handover_drake.rl.envs.batched", "BatchedHandoverEnv", "_start"),
+            ("  the draws (Drake: posture, target, arm)", "handover_drake.rl.envs.handover_env", "HandoverEnv",
+             "draw_start"),
+            ("  the draws (Drake: posture, target, arm)", "handover_drake.rl.envs.handover_env", "HandoverEnv",
+             "start_episode"),
+            ("    the targets (keypoints, eq. 1, refinement)", "handover_drake.rl.envs.kinematic", None,
+             "receiver_target"),
+            ("      the refinement", "handover_drake.station.receiver_target", None, "refined_object_pose"),
+            ("Drake's contact queries (starts and steps)", "handover_drake.rl.envs.kinematic", "KinematicHandover",
+             "contact_count"),
+            ("twist", "handover_drake.rl.envs.batched", "BatchedHandoverEnv", "_integrate_twist"),
+            ("arm (IK)", "handover_drake.rl.envs.batched", "BatchedHandoverEnv", "_move_arm"),
+            ("contact bound and queries", "handover_drake.rl.envs.batched", "BatchedHandoverEnv", "_contact_counts"),
+            ("observations, reward, info", "handover_drake.rl.envs.batched", "BatchedHandoverEnv", "_evaluate"))
 
 
 def profile_batched(slots: int, steps: int) -> None:
-    """Prints where the batched env's time goes (``PROFILED``), in microseconds per slot-step of
-    cProfile's cumulative time (which cProfile itself inflates, the Python calls most)."""
-    import cProfile
-    import pstats
+    """Prints where the batched env's time goes: the CPU time of each of ``PROFILED`` (a timer
+    around each call, nested parts inside their callers), microseconds per slot-step."""
+    import importlib
 
-    profiler = cProfile.Profile()
-    iterations = batched_steps_per_second(slots, steps, profiler)[2]
-    stats = pstats.Stats(profiler).stats
-    print(f"cProfile of the batched env, N={slots}, {iterations} steps of every slot (random actions), "
-          "microseconds per slot-step (cumulative, calls):")
-    for label, file, name in PROFILED:
-        found = [(value[3], value[1]) for (path, _, function), value in stats.items()
-                 if path.endswith(file) and function == name]
-        for cumulative, calls in found:
-            print(f"  {label:<48} {1e6 * cumulative / (iterations * slots):7.2f}  {calls:>7}")
-    total = sum(value[2] for value in stats.values())
-    print(f"summary: N={slots}, {1e6 * total / (iterations * slots):.2f} us per slot-step in all under cProfile")
+    spent = {}
+
+    def timed(label, function):
+        def wrapper(*args, **kwargs):
+            started = time.process_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                total, calls = spent.get(label, (0.0, 0))
+                spent[label] = (total + time.process_time() - started, calls + 1)
+        return wrapper
+
+    originals = []
+    for label, module, owner, name in PROFILED:
+        holder = importlib.import_module(module)
+        holder = getattr(holder, owner) if owner else holder
+        if hasattr(holder, name):
+            originals.append((holder, name, getattr(holder, name)))
+            setattr(holder, name, timed(label, getattr(holder, name)))
+    try:
+        _, cpu_rate, iterations = batched_steps_per_second(slots, steps, reset_timers=spent.clear)
+    finally:
+        for holder, name, function in originals:
+            setattr(holder, name, function)
+    print(f"CPU time of the batched env's parts, N={slots}, {iterations} steps of every slot (random actions), "
+          "microseconds per slot-step (calls):")
+    for label in dict.fromkeys(label for label, *_ in PROFILED):
+        if label in spent:
+            total, calls = spent[label]
+            print(f"  {label:<48} {1e6 * total / (iterations * slots):7.2f}  {calls:>7}")
+    print(f"summary: N={slots}, {1e6 / cpu_rate:.2f} us of CPU per slot-step in all ({cpu_rate:.0f} steps per CPU "
+          "second, timers included)")
 
 
 def single_in_tree(tree: str, steps: int) -> tuple[float, float]:
@@ -188,7 +213,7 @@ def main() -> None:
                         help="compare the batched env of N slots with the single env instead (module docstring)")
     parser.add_argument("--old-tree", metavar="DIR", help="with --batched: the checkout whose single env to time")
     parser.add_argument("--profile", action="store_true",
-                        help="with --batched: where the batched env's time goes instead (cProfile, each N)")
+                        help="with --batched: where the batched env's time goes instead (each N)")
     parser.add_argument("--single-only", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--tiny", action="store_true",
                         help="a smoke run of seconds (20 kinematic and 3 dynamic steps; with --batched 300 steps "
