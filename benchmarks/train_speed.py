@@ -22,14 +22,21 @@ rollout, to check that it runs (its figures mean nothing). Prints a table; the l
 
 ``--wall default|pipeline`` compares instead the wall time of training from scratch,
 taking turns: ``default``, the default preset (``python -m handover_drake.train`` on
-``--old-tree``, then ``--batched N``, the first N given, default 64, on this checkout);
-``pipeline``, the shipped policy's three stages (on the older code by hand: default, then
-``--preset clearance --init-from`` it, then ``--preset dynamic --init-from`` that; on this
-checkout one ``train --pipeline ROOT --batched N``, each stage's time from its printout).
-Each command is a fresh process (one thread), its run folders in a temporary folder
-(``--keep DIR``: in DIR/old-K and DIR/new-K, for evaluating them); ``--repeats`` turns.
-``--tiny`` does not run it (a training takes minutes); ``--wall ... --test`` gives every
-command ``--test`` (a smoke run of a few minutes).
+``--old-tree``, then ``--batched N``, the first N given, default ``rl.pipeline.PIPELINE_BATCHED``,
+on this checkout); ``pipeline``, the shipped policy's three stages (on the older code by
+hand: default, then ``--preset clearance --init-from`` it, then ``--preset dynamic
+--init-from`` that; on this checkout one ``train --pipeline ROOT --batched N``, each stage's
+time from its printout). Each command is a fresh process (one thread), its run folders in a
+temporary folder (``--keep DIR``: in DIR/old-K and DIR/new-K, for evaluating them);
+``--repeats`` turns. Beside each stage's wall time, its CPU seconds (of every process of the
+command, from /proc, looked at every half second; this checkout's stages split at the lines
+the pipeline prints as each ends).
+``--seeds S ...``: this checkout's side of a turn trains once per training seed, one after
+another (the median over them). ``--concurrent`` runs the old and the new side of each turn
+at the same time instead of in turn (where the two in turn do not fit the time: both then share the machine's load while
+both run, and the CPU seconds are the steadier figure). ``--tiny`` does not run it (a
+training takes minutes); ``--wall ... --test`` gives every command ``--test`` (a smoke run of
+a few minutes).
 """
 
 from __future__ import annotations
@@ -38,10 +45,10 @@ import argparse
 import contextlib
 import dataclasses
 import os
-import re
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -101,20 +108,59 @@ def in_tree(tree: str, envs: int, steps: int) -> tuple[float, float]:
     return float(wall), float(cpu)
 
 
-def _train(tree: Path, arguments: list[str]) -> tuple[float, str]:
-    """(wall seconds, stdout) of ``python -m handover_drake.train ARGUMENTS`` on ``tree``'s code."""
-    environment = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    started = time.perf_counter()
-    result = subprocess.run([sys.executable, "-m", "handover_drake.train", *arguments, "--no-progress"],
-                            env=environment, cwd=str(tree), capture_output=True, text=True, check=False)
-    wall = time.perf_counter() - started
-    if result.returncode != 0:
-        raise RuntimeError(f"train {' '.join(arguments)} on {tree} failed:\n{result.stderr[-3000:]}")
-    return wall, result.stdout
+def _session_cpu(session: int, seen: dict) -> float:
+    """CPU seconds (user + system) of the processes of ``session`` ever seen: ``seen`` {pid: its
+    own CPU seconds at the last look} updated from /proc (a SubprocVecEnv's workers are children
+    of multiprocessing's forkserver, which no wait of ours accounts)."""
+    for entry in os.scandir("/proc"):
+        if entry.name.isdigit():
+            try:
+                fields = Path(entry.path, "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:  # the process ended meanwhile
+                continue
+            if int(fields[3]) == session:  # stat's fields 6 (session), 14 and 15 (utime, stime)
+                seen[int(entry.name)] = (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+    return sum(seen.values())
+
+
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+CPU_LOOK_SECONDS = 0.5  # how often _train looks at its processes' CPU times: at most this much of each is missed
+
+
+def _train(tree: Path, arguments: list[str]) -> tuple[float, float, list[tuple[str, float]]]:
+    """(wall seconds, CPU seconds of its processes, [(each line it printed, their CPU seconds by
+    then)]) of ``python -m handover_drake.train ARGUMENTS`` on ``tree``'s code, in a session of
+    its own (``_session_cpu``)."""
+    environment = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1",
+                       PYTHONUNBUFFERED="1")
+    seen, lines, lock = {}, [], threading.Lock()
+    with tempfile.TemporaryFile("w+") as err:
+        started = time.perf_counter()
+        process = subprocess.Popen([sys.executable, "-m", "handover_drake.train", *arguments, "--no-progress"],
+                                   env=environment, cwd=str(tree), stdout=subprocess.PIPE, stderr=err, text=True,
+                                   start_new_session=True)
+
+        def read_lines() -> None:
+            for line in process.stdout:
+                with lock:
+                    lines.append((line.rstrip("\n"), _session_cpu(process.pid, seen)))
+
+        reader = threading.Thread(target=read_lines)
+        reader.start()
+        while process.poll() is None:
+            with lock:
+                _session_cpu(process.pid, seen)
+            time.sleep(CPU_LOOK_SECONDS)
+        wall = time.perf_counter() - started
+        reader.join()
+        if process.returncode != 0:
+            err.seek(0)
+            raise RuntimeError(f"train {' '.join(arguments)} on {tree} failed:\n{err.read()[-3000:]}")
+    return wall, sum(seen.values()), lines
 
 
 def old_run(tree: Path, what: str, folder: Path, test: bool) -> dict:
-    """The older code's stages (``what``) in ``folder``: {stage: wall seconds}."""
+    """The older code's stages (``what``) in ``folder``: {stage: (wall, CPU seconds)}."""
     from handover_drake.rl.config import SHIPPED_NAME
     from handover_drake.rl.pipeline import PIPELINES
 
@@ -123,55 +169,81 @@ def old_run(tree: Path, what: str, folder: Path, test: bool) -> dict:
     for stage in PIPELINES[SHIPPED_NAME] if what == "pipeline" else ("default",):
         run_dir = folder / stage
         init = ["--init-from", str(previous)] if previous else []
-        times[stage] = _train(tree, ["--preset", stage, "--run-dir", str(run_dir), *init, *extra])[0]
+        times[stage] = _train(tree, ["--preset", stage, "--run-dir", str(run_dir), *init, *extra])[:2]
         previous = run_dir
     return times
 
 
-def new_run(what: str, folder: Path, batched: int, test: bool) -> dict:
-    """This checkout's stages (``what``) in ``folder`` on ``batched`` slots: {stage: wall seconds}."""
-    extra = ["--test"] if test else []
+def new_run(what: str, folder: Path, batched: int, test: bool, seed: int | None = None) -> dict:
+    """This checkout's stages (``what``) in ``folder`` on ``batched`` slots (training ``seed``,
+    None: the presets'): {stage: (wall, CPU seconds)}, and the whole process's as ``(process)``."""
+    extra = (["--test"] if test else []) + ([] if seed is None else ["--seed", str(seed)])
     if what == "default":
-        return {"default": _train(HERE, ["--run-dir", str(folder / "default"), "--batched", str(batched), *extra])[0]}
-    wall, out = _train(HERE, ["--pipeline", str(folder), "--batched", str(batched), *extra])
-    from handover_drake.rl.config import SHIPPED_NAME
-    from handover_drake.rl.pipeline import PIPELINES
+        return {"default": _train(HERE, ["--run-dir", str(folder / "default"), "--batched", str(batched), *extra])[:2]}
+    wall, cpu, lines = _train(HERE, ["--pipeline", str(folder), "--batched", str(batched), *extra])
+    from handover_drake.rl.pipeline import stage_times
 
-    times = {stage: float(m) for stage, m in re.findall(r"^(\w+): ([0-9.]+) s -> ", out, flags=re.M)
-             if stage in PIPELINES[SHIPPED_NAME]}
-    times["(process)"] = wall
+    times, cpu_before = {}, 0.0
+    for line, cpu_by_then in lines:  # a stage's CPU seconds: from the line before its own to its own
+        for stage, stage_wall in stage_times(line).items():
+            times[stage] = (stage_wall, cpu_by_then - cpu_before)
+            cpu_before = cpu_by_then
+    times["(process)"] = (wall, cpu)
     return times
 
 
 def compare_walls(args) -> None:
-    """``--wall``: the older code's and this checkout's training from scratch, taking turns."""
+    """``--wall``: the older code's and this checkout's training from scratch, taking turns
+    (``--concurrent``: side by side)."""
     from handover_drake.rl.config import SHIPPED_NAME
-    from handover_drake.rl.pipeline import PIPELINES
+    from handover_drake.rl.pipeline import PIPELINE_BATCHED, PIPELINES
 
     tree = Path(args.old_tree or HERE).resolve()
-    batched = args.batched[0] if args.batched else 64
+    batched = args.batched[0] if args.batched else PIPELINE_BATCHED[SHIPPED_NAME]
     totals = {"old": [], "new": []}
+
+    seeds = args.seeds or [None]
+
+    def run_side(side: str, turn: int, root: Path) -> None:
+        for seed in seeds if side == "new" else [None]:
+            folder = root / (f"{side}-{turn}" if seed is None else f"{side}-{turn}-seed{seed}")
+            if folder.exists():
+                raise FileExistsError(f"{folder} exists: give another --keep")
+            folder.mkdir(parents=True)
+            times = (old_run(tree, args.wall, folder, args.test) if side == "old"
+                     else new_run(args.wall, folder, batched, args.test, seed))
+            wall, cpu = (sum(v[i] for k, v in times.items() if k in PIPELINES[SHIPPED_NAME]) for i in (0, 1))
+            totals[side].append((wall, cpu))
+            label = f"{side} (seed {seed})" if seed is not None else side
+            print(f"turn {turn + 1} {label}: " + ", ".join(f"{k} {w:.1f} s (CPU {c:.1f} s)" for k, (w, c) in times.items())
+                  + f"; stages together {wall:.1f} s (CPU {cpu:.1f} s) -> {folder}", flush=True)
+
     with tempfile.TemporaryDirectory() as scratch:
         root = args.keep or Path(scratch)
         for turn in range(args.repeats):
-            for side in ("old", "new"):
-                folder = root / f"{side}-{turn}"
-                if folder.exists():
-                    raise FileExistsError(f"{folder} exists: give another --keep")
-                folder.mkdir(parents=True)
-                times = (old_run(tree, args.wall, folder, args.test) if side == "old"
-                         else new_run(args.wall, folder, batched, args.test))
-                total = sum(v for k, v in times.items() if k in PIPELINES[SHIPPED_NAME])
-                totals[side].append(total)
-                print(f"turn {turn + 1} {side:>3}: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
-                      + f"; stages together {total:.1f} s", flush=True)
-    old, new = float(np.median(totals["old"])), float(np.median(totals["new"]))
-    print(f"old: {tree}; new: this checkout, --batched {batched}; one thread per process")
-    print(f"{'code':>4} {'median s':>9} {'range':>15}")
+            if args.concurrent:
+                threads = [threading.Thread(target=run_side, args=(side, turn, root)) for side in ("old", "new")]
+                for thread in threads:
+                    thread.start()
+                for thread in threads:
+                    thread.join()
+                if len(totals["old"]) <= turn or len(totals["new"]) < (turn + 1) * len(seeds):
+                    raise RuntimeError("a side of the concurrent turn failed (above)")
+            else:
+                for side in ("old", "new"):
+                    run_side(side, turn, root)
+    (old_wall, old_cpu), (new_wall, new_cpu) = (np.median(np.array(totals[side]), axis=0) for side in ("old", "new"))
+    mode = "side by side" if args.concurrent else "taking turns"
+    seeds_said = f", training seeds {', '.join(map(str, seeds))} one after another" if args.seeds else ""
+    print(f"old: {tree}; new: this checkout, --batched {batched}{seeds_said}; one thread per process; {mode}")
+    print(f"{'code':>4} {'median s':>9} {'range':>15} {'median CPU s':>13}")
     for side, measured in totals.items():
-        print(f"{side:>4} {np.median(measured):>9.1f} {f'{min(measured):.1f}-{max(measured):.1f}':>15}")
-    print(f"summary ({args.repeats} turn(s), {args.wall}, medians): old {old:.1f} s, new {new:.1f} s, "
-          f"x{old / new:.2f}")
+        walls = [w for w, _ in measured]
+        print(f"{side:>4} {np.median(walls):>9.1f} {f'{min(walls):.1f}-{max(walls):.1f}':>15} "
+              f"{np.median([c for _, c in measured]):>13.1f}")
+    print(f"summary ({args.repeats} turn(s) {mode}, {args.wall}, medians): wall old {old_wall:.1f} s, new "
+          f"{new_wall:.1f} s, x{old_wall / new_wall:.2f}; CPU old {old_cpu:.1f} s, new {new_cpu:.1f} s, "
+          f"x{old_cpu / new_cpu:.2f}")
 
 
 def main() -> None:
@@ -184,6 +256,11 @@ def main() -> None:
     parser.add_argument("--old-tree", metavar="DIR", help="the checkout whose dummy-env training to time")
     parser.add_argument("--wall", choices=("default", "pipeline"),
                         help="compare the wall time of training from scratch instead (module docstring)")
+    parser.add_argument("--seeds", type=int, nargs="+", metavar="SEED",
+                        help="with --wall: this checkout's side trains with each of these seeds (--seed), one "
+                             "after another in its turn; the older code's keeps its presets' seed")
+    parser.add_argument("--concurrent", action="store_true",
+                        help="with --wall: run each turn's old and new side at the same time (module docstring)")
     parser.add_argument("--keep", type=Path, metavar="DIR", help="with --wall: keep the run folders in DIR")
     parser.add_argument("--test", action="store_true", help="with --wall: every command with --test (minutes)")
     parser.add_argument("--dummy-only", type=int, metavar="ENVS", help=argparse.SUPPRESS)

@@ -5,7 +5,7 @@
     python -m handover_drake.train --resume RUN_DIR
     python -m handover_drake.train --preset dynamic --init-from RUN_DIR [--run-dir DIR]
     python -m handover_drake.train --preset dynamic --init-from runs/clearance --run-dir runs/shipped --ship
-    python -m handover_drake.train --pipeline runs/rebuild [--batched 64] [--ship]
+    python -m handover_drake.train --pipeline runs/rebuild [--batched N] [--seed N] [--ship]
     python -m handover_drake.train --pipeline runs/following --policy shipped_following [--ship]
 """
 
@@ -81,12 +81,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="start from the policy of the run in RUN_DIR instead of behaviour cloning")
     parser.add_argument("--n-envs", type=int, metavar="N", help="override the preset's number of envs")
     parser.add_argument("--total-timesteps", type=int, metavar="N", help="override the preset's budget")
+    parser.add_argument("--seed", type=int, metavar="N",
+                        help="the training seed instead of the preset's (0); with --pipeline, every stage's")
     parser.add_argument("--batched", type=int, metavar="N",
                         help="train on N slots of the batched kinematic env (HandoverDrakeBatched, one process; "
                              "the same steps per rollout); kinematic presets only")
     parser.add_argument("--pipeline", type=Path, metavar="ROOT",
                         help="rebuild the shipped policy's stages default -> clearance -> dynamic in ROOT/<preset> "
-                             "(rl/pipeline.py; resumable; with --batched N for the kinematic stages, --test, --ship)")
+                             "(rl/pipeline.py; resumable; its kinematic stages on 128 slots of the batched env, "
+                             "--batched N for N, --batched 0 for the presets' own envs; --seed, --test, --ship)")
     parser.add_argument("--policy", choices=sorted(PIPELINES), default=SHIPPED_NAME,
                         help="the shipped policy that --pipeline rebuilds and --ship replaces: shipped (a still "
                              "receiver's, default) or shipped_following (a moving receiver's)")
@@ -101,11 +104,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> Path:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
-    if args.batched is not None and args.batched < 1:
-        raise ValueError(f"--batched needs N >= 1, got {args.batched}")
+    if args.batched is not None and args.batched < (0 if args.pipeline is not None else 1):
+        raise ValueError(f"--batched needs N >= 1 (with --pipeline N >= 0), got {args.batched}")
     if args.pipeline is not None:
         path = rebuild_shipped(args.pipeline, args.batched, args.test, progress=not args.no_progress, argv=argv,
-                               policy=args.policy)
+                               policy=args.policy, seed=args.seed)
         if args.ship:
             for written in ship_run(path, SHIPPED_POLICIES[args.policy]):
                 print(f"shipped {written}")
@@ -113,6 +116,8 @@ def main(argv: list[str] | None = None) -> Path:
     if args.resume is not None:
         if args.batched is not None:
             raise ValueError("--batched with --resume: a resumed run keeps its own vec env (its config.yml)")
+        if args.seed is not None:
+            raise ValueError("--seed with --resume: a resumed run keeps its own seed (its config.yml)")
         config = read_run_config(args.resume)
         run_dir = args.resume
     else:
@@ -128,6 +133,8 @@ def main(argv: list[str] | None = None) -> Path:
     if args.batched is not None:
         config = batched_config(config, args.batched)
     overrides = {k: v for k, v in (("n_envs", args.n_envs), ("total_timesteps", args.total_timesteps)) if v}
+    if args.seed is not None:
+        overrides["seed"] = args.seed
     if overrides:
         config = config.replace(**overrides, total_episodes=0)
         if args.resume is not None:
