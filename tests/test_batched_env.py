@@ -160,9 +160,13 @@ def test_pipeline_rebuilds_the_three_stages_and_keeps_finished_ones(tmp_path, ca
     from handover_drake.cli.train import main
     from handover_drake.rl.config import read_run_config
 
+    from handover_drake.rl.pipeline import stage_times
+
     root = tmp_path / "rebuild"
-    main(["--pipeline", str(root), "--test", "--batched", "2", "--no-progress"])
+    main(["--pipeline", str(root), "--test", "--batched", "2", "--seed", "3", "--no-progress"])
+    assert set(stage_times(capsys.readouterr().out)) == {"default", "clearance", "dynamic"}
     stages = {stage: read_run_config(root / stage) for stage in ("default", "clearance", "dynamic")}
+    assert all(config.seed == 3 for config in stages.values())
     assert stages["default"].vec_env == "batched" and stages["clearance"].vec_env == "batched"
     assert stages["dynamic"].vec_env == "subproc" and stages["dynamic"].init_from == str(root / "clearance")
     assert all((root / stage / "model.zip").is_file() for stage in stages)
@@ -178,3 +182,17 @@ def test_pipeline_stages_configs(tmp_path):
     dynamic = stage_config("dynamic", tmp_path / "clearance", batched=64)
     assert dynamic.total_timesteps == PIPELINE_TIMESTEPS["dynamic"] and dynamic.vec_env == "subproc"
     assert dynamic.init_from == str(tmp_path / "clearance")
+
+
+def test_the_pipelines_batched_clearance_stage_takes_its_own_minibatches_and_the_seed_reaches_every_stage(tmp_path):
+    from handover_drake.rl.pipeline import BATCHED_STAGE_CHANGES, stage_config
+
+    preset = load_preset("clearance")
+    batched = stage_config("clearance", tmp_path / "default", batched=128, seed=7)
+    assert batched.vec_env == "batched" and batched.n_envs == 128 and batched.seed == 7
+    assert batched.batch_size == BATCHED_STAGE_CHANGES["clearance"]["batch_size"] != preset.batch_size
+    unbatched = stage_config("clearance", tmp_path / "default", batched=0)
+    assert unbatched.vec_env == preset.vec_env and unbatched.batch_size == preset.batch_size
+    assert unbatched.seed == preset.seed
+    smoke = stage_config("clearance", None, batched=128, test=True)
+    assert smoke.vec_env == "batched" and smoke.n_envs <= 2 and smoke.batch_size < batched.batch_size

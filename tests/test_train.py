@@ -189,6 +189,10 @@ def test_bad_input_gives_clear_errors(tmp_path):
     (tmp_path / "config.yml").write_text(yaml.safe_dump({"n_envs": 0}))
     with pytest.raises(ValueError, match="n_envs must be >= 1"):
         read_run_config(tmp_path)
+    with pytest.raises(ValueError, match="--seed with --resume"):
+        main(["--resume", str(tmp_path), "--seed", "1"])
+    with pytest.raises(ValueError, match="--batched needs N >= 1"):
+        main(["--batched", "0", "--test", "--run-dir", str(tmp_path / "unbatched")])
     with pytest.raises(FileNotFoundError, match="model file not found"):
         check_model_file(tmp_path / "model.zip")
     (tmp_path / "model.zip").write_bytes(b"not a zip")
