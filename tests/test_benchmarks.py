@@ -42,15 +42,15 @@ def test_train_speed_counts_the_cpu_of_a_commands_forkserver_workers(tmp_path):
     spec = importlib.util.spec_from_file_location("train_speed", REPO / "benchmarks" / "train_speed.py")
     train_speed = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(train_speed)
-    burn = ("import multiprocessing as mp, sys, time\n"
+    burn = ("import multiprocessing as mp, time\n"
             "def burn(ready):\n"
             "    started = time.process_time()\n"
             "    while time.process_time() - started < 0.3: pass\n"
             "    ready.set(); time.sleep(60)\n"
             "if __name__ == '__main__':\n"
             "    ctx = mp.get_context('forkserver'); ready = ctx.Event()\n"
-            "    ctx.Process(target=burn, args=(ready,), daemon=True).start(); ready.wait()\n"
-            "    print('burnt', flush=True); time.sleep(60)\n")
+            "    ctx.Process(target=burn, args=(ready,), daemon=True).start()\n"
+            "    print('burnt' if ready.wait(60) else 'no worker', flush=True); time.sleep(60)\n")
     (tmp_path / "burn.py").write_text(burn)  # a file: the forkserver's worker imports its __main__
     process = subprocess.Popen([sys.executable, str(tmp_path / "burn.py")], stdout=subprocess.PIPE, text=True,
                                start_new_session=True)
