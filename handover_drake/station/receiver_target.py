@@ -92,7 +92,7 @@ def opened_posture(station, station_context, topology: str, waiting, closed, sou
 
 
 def way_in_offset(station, station_context, topology: str, posture, source: str, object_name: str,
-           distance: float) -> np.ndarray:
+                  distance: float) -> np.ndarray:
     """The offset (3, m, world) ``distance`` back from the target of ``topology`` for the object
     ``object_name`` (``receiver_target``, ``source``) of the hand in ``posture`` at which the held
     object, turned to the target's orientation, comes in along the clearest straight way: of
