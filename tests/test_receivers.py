@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.multibody.plant import DiscreteContactApproximation, MultibodyPlant
 
 from handover_drake.hand.receivers import DEFAULT_RECEIVER, RECEIVERS, GraspHabit, get_receiver
 from handover_drake.hand.topologies import TOPOLOGIES
@@ -42,6 +43,23 @@ def test_every_receiver_is_complete(name):
     assert {leader for leader, _ in receiver.coupled_joints.values()} <= set(receiver.actuated_joints)
     assert {receiver.opposition_joint, receiver.spread_joint} <= set(receiver.actuated_joints)
     assert receiver.kinematics().keypoints(receiver.waiting_postures["wc"]).shape == (21, 3)
+
+
+@pytest.mark.parametrize("name", RECEIVERS)
+def test_set_posture_with_places_sets_the_joints_as_joint_by_joint(name):
+    receiver = get_receiver(name)
+    plant = MultibodyPlant(time_step=0.001)
+    plant.set_discrete_contact_approximation(DiscreteContactApproximation.kLagged)
+    instance = receiver.add_to(plant)
+    plant.Finalize()
+    by_joint, at_once = plant.CreateDefaultContext(), plant.CreateDefaultContext()
+    places = receiver.position_places(plant, instance)
+    for code in TOPOLOGIES:
+        for posture in receiver.template_postures(code):
+            receiver.set_posture(plant, by_joint, instance, posture)
+            receiver.set_posture(plant, at_once, instance, posture, places)
+            np.testing.assert_array_equal(plant.GetPositions(at_once), plant.GetPositions(by_joint))
+            assert np.any(plant.GetPositions(at_once) != 0.0)
 
 
 def test_a_habit_moves_the_flexions_the_opposition_and_the_spread_apart():

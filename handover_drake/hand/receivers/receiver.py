@@ -195,13 +195,28 @@ class Receiver:
             angles[joint] = multiplier * angles[leader]
         return angles
 
+    def position_places(self, plant: MultibodyPlant, model_instance: ModelInstanceIndex) -> np.ndarray:
+        """Where each joint of ``joint_angles`` (its order) sits in ``model_instance``'s positions
+        (``plant.GetPositions(context, model_instance)``): ``set_posture``'s ``places``."""
+        places = list(plant.GetPositionsFromArray(model_instance, np.arange(plant.num_positions())).astype(int))
+        return np.array([places.index(plant.GetJointByName(joint, model_instance).position_start())
+                         for joint in self.joint_angles(np.zeros(self.num_actuated))])
+
     def set_posture(self, plant: MultibodyPlant, plant_context, model_instance: ModelInstanceIndex,
-                    q_actuated: Sequence[float] | Mapping[str, float]) -> None:
-        """Sets every joint angle of the hand in ``plant_context`` so the couplings hold exactly."""
+                    q_actuated: Sequence[float] | Mapping[str, float], places: np.ndarray | None = None) -> None:
+        """Sets every joint angle of the hand in ``plant_context`` so the couplings hold exactly:
+        joint by joint, or with ``places`` (``position_places`` of this plant and instance, which a
+        caller setting postures often keeps) as one ``SetPositions`` of the instance."""
         if isinstance(q_actuated, Mapping):
             q_actuated = [q_actuated[name] for name in self.actuated_joints]
-        for joint, angle in self.joint_angles(q_actuated).items():
-            plant.GetJointByName(joint, model_instance).set_angle(plant_context, angle)
+        angles = self.joint_angles(q_actuated)
+        if places is None:
+            for joint, angle in angles.items():
+                plant.GetJointByName(joint, model_instance).set_angle(plant_context, angle)
+            return
+        positions = plant.GetPositions(plant_context, model_instance)
+        positions[places] = list(angles.values())
+        plant.SetPositions(plant_context, model_instance, positions)
 
     def keypoints(self, plant: MultibodyPlant, plant_context, model_instance: ModelInstanceIndex,
                   frame_E: Frame | None = None) -> np.ndarray:

@@ -105,7 +105,7 @@ class KinematicHandover:
         self._moving = None
         self._target_source = None
         self._waiting_posture = None
-        self._receiver_places = None  # where each joint of Receiver.joint_angles sits in the receiver's positions
+        self._receiver_places = None  # Receiver.position_places of the station's receiver, found once
         self.time = 0.0
 
     def reset(self, spec: EpisodeSpec, target_source: str) -> None:
@@ -149,16 +149,11 @@ class KinematicHandover:
 
     def _set_receiver_posture(self, q) -> None:
         """The receiver hand's ``Receiver.set_posture`` of the actuated joints ``q``, as one
-        ``SetPositions`` of its model instance (its joints' places in it found once)."""
+        ``SetPositions`` of its model instance (``Receiver.position_places`` found once)."""
         plant, instance, receiver = self._plant, self._handles.receiver, self._handles.receiver_hand
-        angles = receiver.joint_angles(q)
         if self._receiver_places is None:
-            places = list(plant.GetPositionsFromArray(instance, np.arange(plant.num_positions())).astype(int))
-            self._receiver_places = np.array([places.index(plant.GetJointByName(joint, instance).position_start())
-                                              for joint in angles])
-        positions = plant.GetPositions(self._plant_context, instance)
-        positions[self._receiver_places] = list(angles.values())
-        plant.SetPositions(self._plant_context, instance, positions)
+            self._receiver_places = receiver.position_places(plant, instance)
+        receiver.set_posture(plant, self._plant_context, instance, q, self._receiver_places)
 
     def _move_receiver(self) -> None:
         if self._moving is not None:
